@@ -1,0 +1,319 @@
+"""Calibration of the melt laws to (γ̇, η) data, by least squares on log η.
+
+Data come as a CSV file with a header row naming two columns:
+
+    shear_rate_1_per_s,viscosity_Pa_s
+
+Lines starting with ``#`` are comments (the shipped file uses them for its source).
+Every fit returns a :class:`FitResult` with the law, the residual and the optimiser's
+status; a fit that does not converge raises :class:`FitError` instead of returning
+parameters silently.
+
+The PEEK 380 °C parameters that ship as defaults (:func:`peek_380C`) were produced by
+these routines from :func:`peek_380C_data`; ``tests/test_calibration.py`` refits them
+and checks that the shipped numbers are what the fit gives.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares, nnls
+from scipy.special import expit
+
+from .melt import CarreauYasuda, Cross, MeltLaw, MultiModeMaxwell, check_positive
+
+__all__ = [
+    "FitError",
+    "FitResult",
+    "ViscosityData",
+    "read_viscosity_csv",
+    "fit_cross",
+    "fit_carreau_yasuda",
+    "fit_multimode_maxwell",
+    "fit",
+    "peek_380C_data",
+    "peek_380C",
+    "PEEK_380C_CROSS",
+    "PEEK_380C_CARREAU_YASUDA",
+    "PEEK_380C_MAXWELL",
+    "PROTOCOL_STRAIN",
+]
+
+RATE_COLUMN = "shear_rate_1_per_s"
+VISCOSITY_COLUMN = "viscosity_Pa_s"
+#: Strain amplitude of the paper's single-element protocol (1 %, engineering strain).
+PROTOCOL_STRAIN = 0.01
+
+
+class FitError(RuntimeError):
+    """A calibration that did not converge or produced an unusable law."""
+
+
+@dataclass(frozen=True)
+class ViscosityData:
+    """Shear viscosity data: ``gamma_dot`` (1/s) and ``eta`` (Pa·s), with a source note."""
+
+    gamma_dot: np.ndarray
+    eta: np.ndarray
+    source: str = ""
+
+    def __post_init__(self):
+        g = np.asarray(self.gamma_dot, dtype=float).ravel()
+        e = np.asarray(self.eta, dtype=float).ravel()
+        if g.shape != e.shape:
+            raise ValueError(f"{RATE_COLUMN} has {g.size} values but {VISCOSITY_COLUMN} has {e.size}")
+        if g.size < 2:
+            raise ValueError(f"viscosity data need at least 2 points, got {g.size}")
+        check_positive(RATE_COLUMN, g)
+        check_positive(VISCOSITY_COLUMN, e)
+        order = np.argsort(g)
+        object.__setattr__(self, "gamma_dot", g[order])
+        object.__setattr__(self, "eta", e[order])
+
+
+def read_viscosity_csv(path) -> ViscosityData:
+    """Read a (γ̇, η) CSV file; comment lines (``#``) are kept as the source note.
+
+    Raises:
+        FileNotFoundError: the file does not exist.
+        ValueError: wrong or missing columns, a value that is not a number, NaN, or a
+            non-positive rate or viscosity; the message names the column, row and value.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"viscosity data file not found: {path}")
+    comments: list[str] = []
+    rows: list[list[str]] = []
+    with path.open(newline="") as fh:
+        for line in fh:
+            s = line.strip()
+            if not s:
+                continue
+            if s.startswith("#"):
+                comments.append(s.lstrip("#").strip())
+            else:
+                rows.append(next(csv.reader([s])))
+    if not rows:
+        raise ValueError(f"{path}: no header row (expected columns {RATE_COLUMN},{VISCOSITY_COLUMN})")
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in (RATE_COLUMN, VISCOSITY_COLUMN) if c not in header]
+    if missing:
+        raise ValueError(
+            f"{path}: missing column(s) {', '.join(missing)}; found {header}; "
+            f"expected {RATE_COLUMN},{VISCOSITY_COLUMN}"
+        )
+    ig, ie = header.index(RATE_COLUMN), header.index(VISCOSITY_COLUMN)
+    g, e = [], []
+    for k, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise ValueError(f"{path}: data row {k} has {len(row)} fields, header has {len(header)}")
+        for col, idx, out in ((RATE_COLUMN, ig, g), (VISCOSITY_COLUMN, ie, e)):
+            try:
+                out.append(float(row[idx]))
+            except ValueError:
+                raise ValueError(f"{path}: data row {k}, column {col}: not a number: {row[idx]!r}") from None
+    try:
+        return ViscosityData(np.array(g), np.array(e), source=" ".join(comments))
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Outcome of a calibration.
+
+    Attributes:
+        law: the fitted melt law.
+        rms_log10: root-mean-square residual of log10 η (dimensionless; 0.01 ≈ 2.3 %).
+        max_abs_log10: largest |log10 η_model − log10 η_data|.
+        success: the optimiser's convergence flag (always True: failures raise).
+        message: the optimiser's message.
+        nfev: number of model evaluations.
+        strain: the strain amplitude the law was fitted at (None: steady viscosity).
+    """
+
+    law: MeltLaw
+    rms_log10: float
+    max_abs_log10: float
+    success: bool
+    message: str
+    nfev: int
+    strain: float | None = None
+    data_source: str = field(default="", repr=False)
+
+
+def _as_data(data_or_gd, eta=None) -> ViscosityData:
+    if isinstance(data_or_gd, ViscosityData):
+        return data_or_gd
+    if isinstance(data_or_gd, (str, Path)):
+        return read_viscosity_csv(data_or_gd)
+    return ViscosityData(np.asarray(data_or_gd), np.asarray(eta))
+
+
+def _finish(law: MeltLaw, data: ViscosityData, res, strain) -> FitResult:
+    model = law.shear_viscosity(data.gamma_dot, strain)
+    r = np.log10(model) - np.log10(data.eta)
+    if not res.success or not np.all(np.isfinite(r)):
+        raise FitError(f"{law.kind} fit did not converge: {res.message} (status {res.status})")
+    return FitResult(
+        law=law,
+        rms_log10=float(np.sqrt(np.mean(r**2))),
+        max_abs_log10=float(np.max(np.abs(r))),
+        success=True,
+        message=str(res.message),
+        nfev=int(res.nfev),
+        strain=strain,
+        data_source=data.source,
+    )
+
+
+def _plateau_guess(data: ViscosityData) -> float:
+    k = max(1, data.eta.size // 4)
+    return float(np.median(data.eta[:k]))
+
+
+def fit_cross(data, eta=None, *, max_nfev: int = 2000) -> FitResult:
+    """Fit a :class:`~micro.melt.Cross` law (η_inf = 0) to data.
+
+    Args:
+        data: :class:`ViscosityData`, a CSV path, or an array of rates (1/s) with
+            ``eta`` (Pa·s).
+    """
+    d = _as_data(data, eta)
+    lg, le = np.log(d.gamma_dot), np.log(d.eta)
+    eta0 = _plateau_guess(d)
+    half = d.gamma_dot[np.argmin(np.abs(d.eta - 0.5 * eta0))]
+    x0 = np.array([math.log(eta0), -math.log(half), 0.0])
+
+    def unpack(x):
+        return float(np.exp(x[0])), float(np.exp(x[1])), float(expit(x[2]))  # m in (0, 1)
+
+    def resid(x):
+        e0, lam, m = unpack(x)
+        return (x[0] - np.logaddexp(0.0, m * (x[1] + lg))) - le
+
+    res = least_squares(resid, x0, method="trf", bounds=(-60.0, 60.0), max_nfev=max_nfev, xtol=1e-14, ftol=1e-14)
+    e0, lam, m = unpack(res.x)
+    return _finish(Cross(eta_0=e0, lam=lam, m=m), d, res, None)
+
+
+def fit_carreau_yasuda(data, eta=None, *, max_nfev: int = 4000) -> FitResult:
+    """Fit a :class:`~micro.melt.CarreauYasuda` law (η_inf = 0) to data.
+
+    Starts from the Cross fit, which is the Carreau–Yasuda law with a = m, n = 1 − m.
+    """
+    d = _as_data(data, eta)
+    lg, le = np.log(d.gamma_dot), np.log(d.eta)
+    start = fit_cross(d).law
+    n0 = min(max(1.0 - start.m, 1e-3), 1.0 - 1e-3)
+    x0 = np.array([math.log(start.eta_0), math.log(start.lam), math.log(start.m), math.log(1.0 / n0 - 1.0)])
+
+    def unpack(x):
+        return float(np.exp(x[0])), float(np.exp(x[1])), float(np.exp(x[2])), float(expit(-x[3]))  # n in (0, 1)
+
+    def resid(x):
+        e0, lam, a, n = unpack(x)
+        return (x[0] + (n - 1.0) / a * np.logaddexp(0.0, a * (x[1] + lg))) - le
+
+    res = least_squares(resid, x0, method="trf", bounds=(-60.0, 60.0), max_nfev=max_nfev, xtol=1e-14, ftol=1e-14)
+    e0, lam, a, n = unpack(res.x)
+    return _finish(CarreauYasuda(eta_0=e0, lam=lam, a=a, n=n), d, res, None)
+
+
+def fit_multimode_maxwell(
+    data, eta=None, *, n_modes: int = 4, strain: float = PROTOCOL_STRAIN, max_nfev: int = 20000
+) -> FitResult:
+    """Fit a :class:`~micro.melt.MultiModeMaxwell` law so that its start-up shear
+    viscosity *at strain amplitude* ``strain`` matches the data, as the paper calibrated
+    its linear four-network PRF model (single element, 1 % strain, Fig. 3a).
+
+    A linear law is Newtonian in steady shear; its shear-thinning in this protocol is
+    the start-up transient: at rate γ̇ the strain ``strain`` is reached at
+    t = strain/γ̇, before the modes with λ_i ≳ t have built up their stress.
+
+    Args:
+        n_modes: number of modes (the paper used four networks).
+        strain: engineering strain at which the data are matched (default 1 %).
+    """
+    d = _as_data(data, eta)
+    if int(n_modes) < 1:
+        raise ValueError(f"n_modes must be ≥ 1, got {n_modes!r}")
+    strain = float(check_positive("strain", strain))
+    le = np.log(d.eta)
+    # initial relaxation times spread over the time scales the data probe, t = strain/γ̇
+    t_lo, t_hi = strain / d.gamma_dot.max(), strain / d.gamma_dot.min()
+    lam0 = np.logspace(math.log10(t_lo), math.log10(min(t_hi, 1e3 * t_lo)), n_modes)
+    K = -np.expm1(-(strain / d.gamma_dot)[:, None] / lam0[None, :])
+    w = 1.0 / d.eta
+    eta_i, _ = nnls(K * w[:, None], d.eta * w)
+    eta_i = np.maximum(eta_i, 1e-6 * d.eta.max())
+    x0 = np.concatenate([np.log(eta_i), np.log(lam0)])
+    t = (strain / d.gamma_dot)[:, None]
+
+    def resid(x):
+        ei, li = np.exp(x[:n_modes]), np.exp(x[n_modes:])
+        return np.log(np.sum(ei * -np.expm1(-t / li), axis=1)) - le
+
+    res = least_squares(
+        resid, x0, method="trf", bounds=(-60.0, 60.0), max_nfev=max_nfev, xtol=1e-15, ftol=1e-15, gtol=1e-15
+    )
+    ei, li = np.exp(res.x[:n_modes]), np.exp(res.x[n_modes:])
+    order = np.argsort(li)
+    law = MultiModeMaxwell.from_viscosities(ei[order], li[order])
+    return _finish(law, d, res, strain)
+
+
+def fit(kind: str, data, eta=None, **kw) -> FitResult:
+    """Fit the law named ``kind`` ('cross', 'carreau-yasuda' or 'maxwell') to data."""
+    fns = {"cross": fit_cross, "carreau-yasuda": fit_carreau_yasuda, "maxwell": fit_multimode_maxwell}
+    if kind not in fns:
+        raise ValueError(f"unknown melt law {kind!r}; allowed: {', '.join(fns)}")
+    return fns[kind](data, eta, **kw)
+
+
+# --------------------------------------------------------------------------------------
+# PEEK at 380 °C: the shipped default
+# --------------------------------------------------------------------------------------
+
+
+def peek_380C_data() -> ViscosityData:
+    """The (γ̇, η) points the default PEEK 380 °C parameters were fitted to.
+
+    See the comment lines of ``micro/data/peek_380C_viscosity.csv`` (in
+    ``ViscosityData.source``) for where each number comes from.
+    """
+    ref = resources.files("micro") / "data" / "peek_380C_viscosity.csv"
+    with resources.as_file(ref) as p:
+        return read_viscosity_csv(p)
+
+
+# Produced by fit_cross / fit_carreau_yasuda / fit_multimode_maxwell(n_modes=4) on
+# peek_380C_data(); tests/test_calibration.py refits and compares.
+PEEK_380C_CROSS = dict(eta_0=421.022, lam=0.000387082, m=0.700843)
+PEEK_380C_CARREAU_YASUDA = dict(eta_0=421.034, lam=0.000368998, a=0.698821, n=0.282704)
+PEEK_380C_MAXWELL = dict(
+    eta_modes=(266.319, 105.347, 40.7637, 8.32759),
+    lam=(3.92004e-06, 2.89727e-05, 0.000237164, 0.0047817),
+)
+
+
+def peek_380C(kind: str = "cross") -> MeltLaw:
+    """The calibrated PEEK melt law at 380 °C.
+
+    Args:
+        kind: 'cross' (default), 'carreau-yasuda' or 'maxwell' (four linear modes,
+            calibrated at the paper's 1 % strain protocol).
+    """
+    if kind == "cross":
+        return Cross(**PEEK_380C_CROSS)
+    if kind == "carreau-yasuda":
+        return CarreauYasuda(**PEEK_380C_CARREAU_YASUDA)
+    if kind == "maxwell":
+        return MultiModeMaxwell.from_viscosities(**PEEK_380C_MAXWELL)
+    raise ValueError(f"unknown melt law {kind!r}; allowed: cross, carreau-yasuda, maxwell")
