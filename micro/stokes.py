@@ -38,7 +38,7 @@ import ufl  # noqa: E402
 from dolfinx import fem  # noqa: E402
 from dolfinx.fem import petsc as fem_petsc  # noqa: E402
 
-__all__ = ["ConvergenceError", "SolveInfo", "MeltFlowSolver"]
+__all__ = ["ConvergenceError", "SolveInfo", "MeltForms", "MeltFlowSolver", "make_ksp"]
 
 log = logging.getLogger(__name__)
 
@@ -70,6 +70,138 @@ def _lowest_left_vertex(domain):
 
 def _sym_grad(u):
     return ufl.sym(ufl.grad(u))
+
+
+def make_ksp(comm, prefix: str):
+    """A direct solver: KSP preonly + MUMPS LU."""
+    ksp = PETSc.KSP().create(comm)
+    ksp.setOptionsPrefix(prefix)
+    ksp.setType("preonly")
+    pc = ksp.getPC()
+    pc.setType("lu")
+    pc.setFactorSolverType("mumps")
+    ksp.setFromOptions()
+    return ksp
+
+
+class MeltForms:
+    """The variational forms of incompressible melt flow for a law, Taylor–Hood P2/P1.
+
+    Stresses are scaled by ``eta_ref = law.eta0`` (so the scaled viscosity is O(1));
+    forces and stresses computed from these forms must be multiplied by ``eta_ref``.
+
+    Attributes:
+        W: the mixed space; ``w`` the state (velocity, pressure).
+        F, J: residual and Jacobian forms; ``Fn, Jn`` the Newtonian (η = η_0) ones used
+            as a predictor for non-linear laws (None for linear laws).
+        F_visc, F_press: the residual split into its deviatoric-stress part and its
+            pressure part −∫ p div v (the pressure and skin-friction drag of a fibre).
+        linear: True if the residual is affine in the state (Newtonian or Maxwell).
+        modes: the Maxwell modes (empty for a generalized Newtonian law).
+    """
+
+    def __init__(self, domain, law: MeltLaw, *, rate_floor: float = 1e-9, quadrature_degree: int = 4):
+        if not isinstance(law, MeltLaw):
+            raise TypeError(f"law must be a micro.melt.MeltLaw, got {type(law).__name__}")
+        if not (rate_floor > 0 and np.isfinite(rate_floor)):
+            raise ValueError(f"rate_floor must be positive, got {rate_floor!r}")
+        self.domain = domain
+        self.law = law
+        self.eta_ref = float(law.eta0)
+        cell = domain.basix_cell()
+        P2 = basix.ufl.element("Lagrange", cell, 2, shape=(domain.geometry.dim,))
+        P1 = basix.ufl.element("Lagrange", cell, 1)
+        self.W = fem.functionspace(domain, basix.ufl.mixed_element([P2, P1]))
+        self.V, _ = self.W.sub(0).collapse()
+        self.Q, _ = self.W.sub(1).collapse()
+        self.w = fem.Function(self.W, name="state")
+        u, p = ufl.split(self.w)
+        v, q = ufl.TestFunctions(self.W)
+        dw = ufl.TrialFunction(self.W)
+        tdim = domain.topology.dim
+        D = _sym_grad(u)
+        I = ufl.Identity(tdim)
+        Z = ufl.zero((tdim, tdim))
+        dx = ufl.dx(domain=domain)
+        self.linear = True
+        self.modes = []
+        if isinstance(law, GeneralizedNewtonian):
+            if not law.is_newtonian:
+                dx = ufl.dx(domain=domain, metadata={"quadrature_degree": int(quadrature_degree)})
+            gd = ufl.sqrt(2.0 * ufl.inner(D, D) + float(rate_floor) ** 2)
+            eta_hat = law.viscosity_ufl(gd) / self.eta_ref
+            self.linear = law.is_newtonian
+            extra = Z
+            self.stress_hat = 2.0 * eta_hat * D - p * I
+        elif isinstance(law, MultiModeMaxwell):
+            self._eta_eff = fem.Constant(domain, PETSc.ScalarType(1.0))
+            S = fem.functionspace(domain, ("DG", 1, (tdim, tdim)))
+            hist = Z
+            for i, eta_i in enumerate(law.eta_modes):
+                tau = fem.Function(S, name=f"tau_{i}")
+                a = fem.Constant(domain, PETSc.ScalarType(0.0))
+                b = fem.Constant(domain, PETSc.ScalarType(0.0))
+                e_i = fem.Constant(domain, PETSc.ScalarType(eta_i / self.eta_ref))
+                expr = fem.Expression(a * tau + b * 2.0 * e_i * D, S.element.interpolation_points)
+                self.modes.append({"tau": tau, "a": a, "b": b, "expr": expr, "tmp": fem.Function(S)})
+                hist = hist + a * tau
+            self._eta_s_hat = law.eta_s / self.eta_ref
+            eta_hat = self._eta_eff
+            extra = hist
+            # the stress after a step, once the mode stresses hold τ_i^{n+1}
+            self.stress_hat = 2.0 * self._eta_s_hat * D + sum((m["tau"] for m in self.modes), Z) - p * I
+        else:  # pragma: no cover - guarded by the isinstance check above
+            raise TypeError(type(law))
+        visc = ufl.inner(2.0 * eta_hat * D + extra, _sym_grad(v)) * dx
+        press = -p * ufl.div(v) * dx
+        F = visc + press - q * ufl.div(u) * dx
+        self.F = fem.form(F)
+        self.J = fem.form(ufl.derivative(F, self.w, dw))
+        self.F_visc = fem.form(visc)
+        self.F_press = fem.form(press)
+        self.Fn = self.Jn = None
+        if not self.linear:
+            Fn = ufl.inner(2.0 * D, _sym_grad(v)) * dx - p * ufl.div(v) * dx - q * ufl.div(u) * dx
+            self.Fn = fem.form(Fn)
+            self.Jn = fem.form(ufl.derivative(Fn, self.w, dw))
+        self.stress_forms = [[fem.form(self.stress_hat[i, j] * dx) for j in range(tdim)] for i in range(tdim)]
+        self.area = domain.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * dx)), op=MPI.SUM)
+
+    def set_time_step(self, dt: float) -> None:
+        """Set the Maxwell step coefficients for a step of ``dt`` (s)."""
+        a, b = self.law.step_coefficients(dt)
+        for m, ai, bi in zip(self.modes, a, b):
+            m["a"].value = ai
+            m["b"].value = bi
+        self._eta_eff.value = self._eta_s_hat + float(np.dot(b, self.law.eta_modes)) / self.eta_ref
+
+    def set_relaxed(self) -> None:
+        """Steady viscous limit of the Maxwell law (every mode relaxed: a = 0, b = 1)."""
+        for m in self.modes:
+            m["a"].value = 0.0
+            m["b"].value = 1.0
+        self._eta_eff.value = self._eta_s_hat + float(np.sum(self.law.eta_modes)) / self.eta_ref
+
+    def update_history(self) -> None:
+        """τ_i ← a_i τ_i + b_i 2 η_i D(u) after a converged step."""
+        for m in self.modes:
+            m["tmp"].interpolate(m["expr"])
+            m["tau"].x.array[:] = m["tmp"].x.array
+
+    def reset(self) -> None:
+        self.w.x.array[:] = 0.0
+        for m in self.modes:
+            m["tau"].x.array[:] = 0.0
+
+    def average_stress(self) -> np.ndarray:
+        """(1/|Ω|) ∫ σ dx over the melt, Pa (2 × 2)."""
+        comm = self.domain.comm
+        n = len(self.stress_forms)
+        out = np.empty((n, n))
+        for i in range(n):
+            for j in range(n):
+                out[i, j] = comm.allreduce(fem.assemble_scalar(self.stress_forms[i][j]), op=MPI.SUM)
+        return out / self.area * self.eta_ref
 
 
 class MeltFlowSolver:
@@ -108,31 +240,17 @@ class MeltFlowSolver:
         quadrature_degree: int = 4,
     ):
         global _instance_counter
-        if not isinstance(law, MeltLaw):
-            raise TypeError(f"law must be a micro.melt.MeltLaw, got {type(law).__name__}")
-        if not (rate_floor > 0 and np.isfinite(rate_floor)):
-            raise ValueError(f"rate_floor must be positive, got {rate_floor!r}")
+        self.forms = fm = MeltForms(domain, law, rate_floor=rate_floor, quadrature_degree=quadrature_degree)
         self.domain = domain
         self.comm = domain.comm
         self.law = law
-        self.eta_ref = float(law.eta0)
+        self.eta_ref = fm.eta_ref
         self.rtol = float(rtol)
         self.max_iter = int(max_iter)
         _instance_counter += 1
         self._prefix = f"melt{_instance_counter}_"
+        self.W, self.V, self.Q, self.w, self.modes = fm.W, fm.V, fm.Q, fm.w, fm.modes
 
-        cell = domain.basix_cell()
-        P2 = basix.ufl.element("Lagrange", cell, 2, shape=(domain.geometry.dim,))
-        P1 = basix.ufl.element("Lagrange", cell, 1)
-        self.W = fem.functionspace(domain, basix.ufl.mixed_element([P2, P1]))
-        self.V, _ = self.W.sub(0).collapse()
-        self.Q, _ = self.W.sub(1).collapse()
-        self.w = fem.Function(self.W, name="state")
-        u, p = ufl.split(self.w)
-        v, q = ufl.TestFunctions(self.W)
-        dw = ufl.TrialFunction(self.W)
-
-        # boundary conditions
         tdim = domain.topology.dim
         domain.topology.create_connectivity(tdim - 1, tdim)
         whole_boundary = boundary_facets is None
@@ -157,63 +275,12 @@ class MeltFlowSolver:
             p0 = fem.Function(self.Q)
             self.bcs.append(fem.dirichletbc(p0, dofs_p, self.W.sub(1)))
 
-        D = _sym_grad(u)
-        I = ufl.Identity(tdim)
-        dx = ufl.dx(domain=domain)
-        self._linear = True
-        if isinstance(law, GeneralizedNewtonian):
-            if not law.is_newtonian:
-                dx = ufl.dx(domain=domain, metadata={"quadrature_degree": int(quadrature_degree)})
-            gd = ufl.sqrt(2.0 * ufl.inner(D, D) + float(rate_floor) ** 2)
-            eta_hat = law.viscosity_ufl(gd) / self.eta_ref
-            self._linear = law.is_newtonian
-            extra = ufl.zero((tdim, tdim))
-            self.stress_hat = 2.0 * eta_hat * D - p * I
-            self.modes = []
-        elif isinstance(law, MultiModeMaxwell):
-            self._eta_eff = fem.Constant(domain, PETSc.ScalarType(1.0))
-            S = fem.functionspace(domain, ("DG", 1, (tdim, tdim)))
-            self.modes = []
-            hist = ufl.zero((tdim, tdim))
-            for i, eta_i in enumerate(law.eta_modes):
-                tau = fem.Function(S, name=f"tau_{i}")
-                a = fem.Constant(domain, PETSc.ScalarType(0.0))
-                b = fem.Constant(domain, PETSc.ScalarType(0.0))
-                e_i = fem.Constant(domain, PETSc.ScalarType(eta_i / self.eta_ref))
-                new = a * tau + b * 2.0 * e_i * D
-                expr = fem.Expression(new, S.element.interpolation_points)
-                self.modes.append({"tau": tau, "a": a, "b": b, "expr": expr, "tmp": fem.Function(S)})
-                hist = hist + a * tau
-            self._eta_s_hat = law.eta_s / self.eta_ref
-            eta_hat = self._eta_eff
-            extra = hist
-            # the stress after a step, once the mode stresses hold τ_i^{n+1}
-            self.stress_hat = 2.0 * self._eta_s_hat * D + sum((m["tau"] for m in self.modes), ufl.zero((tdim, tdim))) - p * I
-        else:  # pragma: no cover - guarded by the isinstance check above
-            raise TypeError(type(law))
-
-        F = ufl.inner(2.0 * eta_hat * D + extra, _sym_grad(v)) * dx - p * ufl.div(v) * dx - q * ufl.div(u) * dx
-        J = ufl.derivative(F, self.w, dw)
-        self._F = fem.form(F)
-        self._J = fem.form(J)
-        if not self._linear:
-            eta_N = 1.0
-            Fn = ufl.inner(2.0 * eta_N * D, _sym_grad(v)) * dx - p * ufl.div(v) * dx - q * ufl.div(u) * dx
-            self._Jn = fem.form(ufl.derivative(Fn, self.w, dw))
-            self._Fn = fem.form(Fn)
-        self._stress_forms = [[fem.form(self.stress_hat[i, j] * dx) for j in range(tdim)] for i in range(tdim)]
-        self._area = self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * dx)), op=MPI.SUM)
-
+        self._linear = fm.linear
+        self._F, self._J, self._Fn, self._Jn = fm.F, fm.J, fm.Fn, fm.Jn
         self._A = fem_petsc.create_matrix(self._J)
         self._b = fem_petsc.create_vector(self.W)
         self._dx = self._b.duplicate()
-        self._ksp = PETSc.KSP().create(self.comm)
-        self._ksp.setOptionsPrefix(self._prefix)
-        self._ksp.setType("preonly")
-        pc = self._ksp.getPC()
-        pc.setType("lu")
-        pc.setFactorSolverType("mumps")
-        self._ksp.setFromOptions()
+        self._ksp = make_ksp(self.comm, self._prefix)
         self._matrix_key = None  # what the current factorisation was built for
         self.time = 0.0
 
@@ -224,9 +291,7 @@ class MeltFlowSolver:
 
     def reset(self) -> None:
         """Back to rest: zero velocity, pressure and stress history; time 0."""
-        self.w.x.array[:] = 0.0
-        for m in self.modes:
-            m["tau"].x.array[:] = 0.0
+        self.forms.reset()
         self.time = 0.0
 
     # ---------------------------------------------------------------------------------
@@ -343,16 +408,9 @@ class MeltFlowSolver:
             self.time += dt
             return info
         t0 = time.perf_counter()
-        a, b = self.law.step_coefficients(dt)
-        for m, ai, bi in zip(self.modes, a, b):
-            m["a"].value = ai
-            m["b"].value = bi
-        self._eta_eff.value = self._eta_s_hat + float(np.dot(b, self.law.eta_modes)) / self.eta_ref
+        self.forms.set_time_step(dt)
         it, r, refact = self._solve_linear(("maxwell", float(dt)), case)
-        # history update τ_i ← a_i τ_i + b_i 2 η_i D(u^{n+1})
-        for m in self.modes:
-            m["tmp"].interpolate(m["expr"])
-            m["tau"].x.array[:] = m["tmp"].x.array
+        self.forms.update_history()  # τ_i ← a_i τ_i + b_i 2 η_i D(u^{n+1})
         self.time += dt
         if not np.all(np.isfinite(self.w.x.array)):
             raise ConvergenceError(f"{case}: non-finite solution after a step of {dt:g} s")
@@ -365,12 +423,7 @@ class MeltFlowSolver:
         For a viscoelastic law it is −p I + 2 η_s D + Σ τ_i with the mode stresses of
         the end of the last step.
         """
-        n = len(self._stress_forms)
-        out = np.empty((n, n))
-        for i in range(n):
-            for j in range(n):
-                out[i, j] = self.comm.allreduce(fem.assemble_scalar(self._stress_forms[i][j]), op=MPI.SUM)
-        return out / self._area * self.eta_ref
+        return self.forms.average_stress()
 
     @property
     def num_dofs(self) -> int:
