@@ -23,7 +23,6 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ._dolfinx import MPI, dolfinx
 from .geometry import GeometryError, PeriodicCell
 
 __all__ = ["MeshSpec", "CellMesh", "mesh_cell", "WEST", "EAST", "SOUTH", "NORTH", "FIBRE_TAG0", "MELT_TAG"]
@@ -139,7 +138,7 @@ def _self_image_gap(cell: PeriodicCell):
     return min(g) if g else np.inf
 
 
-def mesh_cell(cell: PeriodicCell, spec: MeshSpec = MeshSpec(), comm=MPI.COMM_WORLD) -> CellMesh:
+def mesh_cell(cell: PeriodicCell, spec: MeshSpec = MeshSpec(), comm=None) -> CellMesh:
     """Mesh the melt of ``cell`` with gmsh on rank 0 and distribute it over ``comm``.
 
     Raises:
@@ -147,6 +146,9 @@ def mesh_cell(cell: PeriodicCell, spec: MeshSpec = MeshSpec(), comm=MPI.COMM_WOR
     """
     import gmsh
 
+    from ._dolfinx import MPI, dolfinx
+
+    comm = comm or MPI.COMM_WORLD
     gap, i, j = cell.min_gap()
     if gap is not None and spec.h_min > 2.0 * gap * (1 + 1e-9):
         raise ValueError(

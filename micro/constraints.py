@@ -1,0 +1,259 @@
+"""Periodicity and rigid fibres as one linear map (petsc4py; serial and MPI).
+
+DOLFINx 0.11 has no periodic meshes and dolfinx_mpc is not available, so the
+constraints are built as a sparse prolongation from reduced unknowns to the full
+Taylor–Hood dof vector:
+
+    x = P x_m + Σ_(k,d) U_kd E_kd + x_D
+
+* ``P`` (full × reduced, one unit entry per row) carries the free melt dofs. A dof on a
+  periodic East (North) side is a copy of its partner on the West (South) side: its
+  row points at the partner's column. Velocity and pressure are both periodic.
+* ``E_kd`` is the lift of fibre k moving rigidly with unit velocity in direction d
+  (d = 0: x, 1: y): 1 at every velocity dof of component d on the fibre's surface,
+  periodic copies included. Fibres translate and do not rotate, as in the paper.
+* ``x_D`` holds prescribed values (here: zero at one pinned pressure dof, which fixes
+  the constant left free by a fully periodic flow).
+
+With F(x) the assembled residual (force the melt's state leaves unbalanced at each
+test function), the reduced equations are Pᵀ F(x) = 0, and E_kdᵀ F(x) is exactly the
+force fibre k exerts on the melt in direction d: the variationally consistent reaction,
+which by the divergence theorem equals −∫ σ n ds over the fibre surface. The force of
+the melt on the fibre is its negative.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ._dolfinx import MPI, PETSc, dolfinx
+from .mesh import FIBRE_TAG0, CellMesh
+
+__all__ = ["ConstraintMap"]
+
+log = logging.getLogger(__name__)
+
+_FREE, _FIBRE, _FIXED = 0, 1, 2
+
+
+def _collapse_map(sub):
+    V, m = sub.collapse()
+    m = np.asarray(m[0] if isinstance(m, (list, tuple)) and len(m) == 1 and np.ndim(m[0]) == 1 else m).ravel()
+    return V, m.astype(np.int64)
+
+
+class ConstraintMap:
+    """The prolongation of a periodic cell with rigid fibres.
+
+    Args:
+        W: the Taylor–Hood mixed space on ``cm.mesh``.
+        cm: the meshed cell (its facet tags name the fibre surfaces).
+        pin_pressure: fix the pressure at one dof (needed when no boundary carries a
+            traction, as in a fully periodic cell).
+
+    Attributes:
+        P: PETSc Mat, full dofs × reduced melt dofs.
+        E: dict (k, d) → PETSc Vec, the rigid lift of fibre k in direction d.
+        x_D: PETSc Vec of prescribed values.
+        n_fibres: number of fibres.
+    """
+
+    def __init__(self, W, cm: CellMesh, *, pin_pressure: bool = True):
+        self.W = W
+        self.cm = cm
+        cell = cm.cell
+        mesh = cm.mesh
+        comm = mesh.comm
+        self.comm = comm
+        self.n_fibres = nf = len(cell.fibres)
+        im = W.dofmap.index_map
+        bs = W.dofmap.index_map_bs
+        if bs != 1:  # pragma: no cover - mixed spaces have block size 1 in DOLFINx 0.11
+            raise RuntimeError(f"unexpected block size {bs} of the mixed space")
+        n_owned, n_ghost = im.size_local, im.num_ghosts
+        n_local = n_owned + n_ghost
+        r0 = im.local_range[0]
+        gidx = np.concatenate([np.arange(r0, r0 + n_owned, dtype=np.int64), im.ghosts.astype(np.int64)])
+
+        # component (0: ux, 1: uy, 2: p) and coordinates of every local dof
+        comp = np.full(n_local, -1, dtype=np.int64)
+        coords = np.zeros((n_local, 2))
+        for c, sub in ((0, W.sub(0).sub(0)), (1, W.sub(0).sub(1)), (2, W.sub(1))):
+            Vc, mc = _collapse_map(sub)
+            comp[mc] = c
+            coords[mc] = Vc.tabulate_dof_coordinates()[: len(mc), :2]
+        if np.any(comp < 0):  # pragma: no cover
+            raise RuntimeError("could not classify every dof of the mixed space")
+
+        # fibre dofs: velocity dofs on fibre facets; a rank may see a dof it owns only
+        # through another rank's facet, so mark, reverse-scatter, forward-scatter.
+        tdim = mesh.topology.dim
+        mesh.topology.create_connectivity(tdim - 1, tdim)
+        ft = cm.facet_tags
+        mark = dolfinx.fem.Function(W)
+        count = dolfinx.fem.Function(W)
+        for k in range(nf):
+            facets = ft.find(FIBRE_TAG0 + k)
+            for c in (0, 1):
+                d = dolfinx.fem.locate_dofs_topological(W.sub(0).sub(c), tdim - 1, facets)
+                mark.x.array[d] += k + 1
+                count.x.array[d] += 1
+        for f in (mark, count):
+            f.x.scatter_reverse(dolfinx.la.InsertMode.add)
+            f.x.scatter_forward()
+        with np.errstate(invalid="ignore", divide="ignore"):
+            fib = np.where(count.x.array > 0, np.rint(mark.x.array / np.maximum(count.x.array, 1)) - 1, -1).astype(int)
+
+        # periodic slaves: East / North sides map to the canonical point
+        tol = 1e-8 * max(cell.Lx, cell.Ly)
+        canon = coords.copy()
+        slave = np.zeros(n_local, dtype=bool)
+        if cell.periodic[0]:
+            e = np.abs(coords[:, 0] - cell.Lx) < tol
+            canon[e, 0] -= cell.Lx
+            slave |= e
+        if cell.periodic[1]:
+            n = np.abs(coords[:, 1] - cell.Ly) < tol
+            canon[n, 1] -= cell.Ly
+            slave |= n
+        fibre_dof = (fib >= 0) & (comp < 2)
+
+        # targets of non-slave dofs: free (numbered), fibre (k, d), or fixed
+        kind = np.full(n_local, _FREE, dtype=np.int64)
+        kind[fibre_dof] = _FIBRE
+        pinned_g = -1
+        if pin_pressure:
+            cand = (comp == 2) & ~slave & ~fibre_dof
+            cand_owned = cand.copy()
+            cand_owned[n_owned:] = False
+            mine = int(gidx[cand_owned].min()) if cand_owned.any() else np.iinfo(np.int64).max
+            pinned_g = comm.allreduce(mine, op=MPI.MIN)
+            kind[gidx == pinned_g] = _FIXED
+        self.pinned_pressure_dof = pinned_g
+        free_owned = (kind[:n_owned] == _FREE) & ~slave[:n_owned]
+        n_free = int(free_owned.sum())
+        offset = comm.exscan(n_free) or 0
+        self.n_reduced = comm.allreduce(n_free, op=MPI.SUM)
+        red = np.full(n_local, -1, dtype=np.int64)
+        red[:n_owned][free_owned] = offset + np.arange(n_free)
+        # ghosts learn their owners' reduced index
+        tmp = dolfinx.fem.Function(W)
+        tmp.x.array[:] = red.astype(float)
+        tmp.x.scatter_forward()
+        red = np.rint(tmp.x.array).astype(np.int64)
+        kind_g = dolfinx.fem.Function(W)
+        kind_g.x.array[:] = kind.astype(float)
+        kind_g.x.scatter_forward()
+        kind = np.rint(kind_g.x.array).astype(np.int64)
+        fib_g = dolfinx.fem.Function(W)
+        fib_g.x.array[:] = fib.astype(float)
+        fib_g.x.scatter_forward()
+        fib = np.rint(fib_g.x.array).astype(np.int64)
+
+        # resolve slaves through their canonical partner (gathered from all ranks)
+        tgt_kind = kind.copy()
+        tgt_red = red.copy()
+        tgt_fib = fib.copy()
+        if slave.any() or comm.allreduce(int(slave.any()), op=MPI.MAX):
+            on_master_side = np.zeros(n_local, dtype=bool)
+            if cell.periodic[0]:
+                on_master_side |= np.abs(coords[:, 0]) < tol
+            if cell.periodic[1]:
+                on_master_side |= np.abs(coords[:, 1]) < tol
+            on_master_side &= ~slave
+            sel = np.nonzero(on_master_side[:n_owned])[0]
+            pack = np.column_stack([coords[sel], comp[sel], kind[sel], red[sel], fib[sel]])
+            allp = np.concatenate(comm.allgather(pack)) if comm.size > 1 else pack
+            s_idx = np.nonzero(slave[:n_owned])[0]
+            for c in (0, 1, 2):
+                mc = allp[:, 2] == c
+                sc = s_idx[comp[s_idx] == c]
+                if sc.size == 0:
+                    continue
+                if not mc.any():
+                    raise RuntimeError(f"periodic partners of component {c} not found")
+                tree = cKDTree(allp[mc, :2])
+                dist, j = tree.query(canon[sc])
+                if np.any(dist > 1e3 * tol):
+                    bad = sc[np.argmax(dist)]
+                    raise RuntimeError(
+                        f"no periodic partner for the dof at {coords[bad]} (nearest {dist.max():.2e} µm away): "
+                        "the opposite sides are not meshed identically")
+                rows = allp[mc][j]
+                tgt_kind[sc] = rows[:, 3].astype(np.int64)
+                tgt_red[sc] = rows[:, 4].astype(np.int64)
+                tgt_fib[sc] = rows[:, 5].astype(np.int64)
+                # a slave on a fibre surface belongs to that fibre even if its partner's
+                # classification differs (it cannot, for a consistent mesh)
+                own_fib = fibre_dof[sc]
+                tgt_kind[sc[own_fib]] = _FIBRE
+                tgt_fib[sc[own_fib]] = fib[sc[own_fib]]
+
+        # P: one unit entry per owned free / slave-of-free row
+        rows_free = np.nonzero(tgt_kind[:n_owned] == _FREE)[0]
+        if np.any(tgt_red[rows_free] < 0):  # pragma: no cover
+            raise RuntimeError("a free dof has no reduced index")
+        indptr = np.zeros(n_owned + 1, dtype=PETSc.IntType)
+        has = np.zeros(n_owned, dtype=bool)
+        has[rows_free] = True
+        indptr[1:] = np.cumsum(has)
+        cols = tgt_red[:n_owned][has].astype(PETSc.IntType)
+        vals = np.ones(cols.size, dtype=PETSc.ScalarType)
+        N = im.size_global
+        self.P = PETSc.Mat().createAIJ(size=((n_owned, N), (n_free, self.n_reduced)), csr=(indptr, cols, vals), comm=comm)
+        self.P.assemble()
+
+        # rigid lifts
+        self.E = {}
+        for k in range(nf):
+            for d in (0, 1):
+                v = dolfinx.fem.petsc.create_vector(W)
+                sel = (tgt_kind[:n_owned] == _FIBRE) & (tgt_fib[:n_owned] == k) & (comp[:n_owned] == d)
+                with v.localForm() as lf:
+                    lf.set(0.0)
+                v.array[sel] = 1.0
+                v.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+                self.E[(k, d)] = v
+                n_dofs = comm.allreduce(int(sel.sum()), op=MPI.SUM)
+                if n_dofs == 0:
+                    raise RuntimeError(f"fibre {k} has no velocity dofs on its surface")
+        self.x_D = dolfinx.fem.petsc.create_vector(W)
+        with self.x_D.localForm() as lf:
+            lf.set(0.0)
+        self._n_owned = n_owned
+        log.info("constraint map: %d full dofs -> %d reduced melt dofs + %d fibre unknowns", N, self.n_reduced, 2 * nf)
+
+    # ---------------------------------------------------------------------------------
+    def create_reduced_vector(self) -> PETSc.Vec:
+        return self.P.createVecRight()
+
+    def lift(self, x_m: PETSc.Vec | None, U: np.ndarray, out: PETSc.Vec) -> PETSc.Vec:
+        """out = P x_m + Σ U_kd E_kd + x_D (owned entries; ghosts are not updated)."""
+        if x_m is None:
+            with out.localForm() as lf:
+                lf.set(0.0)
+        else:
+            self.P.mult(x_m, out)
+        U = np.asarray(U, dtype=float).reshape(self.n_fibres, 2)
+        for (k, d), e in self.E.items():
+            if U[k, d] != 0.0:
+                out.axpy(U[k, d], e)
+        out.axpy(1.0, self.x_D)
+        return out
+
+    def fibre_forces(self, F: PETSc.Vec) -> np.ndarray:
+        """E_kdᵀ F for every fibre: the force each fibre exerts on the melt (n_fibres × 2),
+        in the residual's units."""
+        out = np.empty((self.n_fibres, 2))
+        for (k, d), e in self.E.items():
+            out[k, d] = e.dot(F)
+        return out
+
+    def destroy(self) -> None:
+        self.P.destroy()
+        for e in self.E.values():
+            e.destroy()
+        self.x_D.destroy()

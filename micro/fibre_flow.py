@@ -1,0 +1,258 @@
+"""Melt flow round rigid fibres in a periodic cell, with the force on every fibre.
+
+The solver works on the reduced unknowns of :class:`~micro.constraints.ConstraintMap`:
+the fibre velocities U (n_fibres × 2, µm/s) are given, the melt is solved, and the
+force the melt exerts on each fibre comes out as the consistent reaction
+−E_kdᵀ F(x). For a linear law (Newtonian, or a Maxwell law at a fixed time step) that
+force is affine in U, and :meth:`FibreFlowSolver.resistance` returns the resistance
+matrix R and offset g₀ (melt force on the fibres = −(R U + g₀)) from one
+factorisation and one back-solve per fibre unknown, after which any number of rates,
+contact states and friction laws cost nothing more.
+
+Units: lengths µm (the mesh), velocities µm/s, viscosities Pa·s, forces in µN per µm
+of fibre length (= N/m), the paper's units.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from ._dolfinx import PETSc
+from .constraints import ConstraintMap
+from .melt import MeltLaw
+from .mesh import CellMesh
+from .stokes import ConvergenceError, MeltForms, SolveInfo, make_ksp
+
+from dolfinx.fem import petsc as fem_petsc  # noqa: E402
+
+__all__ = ["FibreFlowSolver", "FORCE_UNIT"]
+
+log = logging.getLogger(__name__)
+
+#: Pa·µm (scaled stress × η_ref integrated over µm) → µN per µm of fibre.
+FORCE_UNIT = 1e-6
+
+_count = 0
+
+
+class FibreFlowSolver:
+    """Quasi-static (or one implicit time step of) melt flow round rigid fibres.
+
+    Args:
+        cm: the meshed periodic cell.
+        law: the melt law.
+        rtol, max_iter: Newton tolerance (relative residual) and iteration limit.
+        rate_floor, quadrature_degree: see :class:`~micro.stokes.MeltFlowSolver`.
+    """
+
+    def __init__(self, cm: CellMesh, law: MeltLaw, *, rtol: float = 1e-10, max_iter: int = 50,
+                 rate_floor: float = 1e-9, quadrature_degree: int = 4):
+        global _count
+        _count += 1
+        self.cm = cm
+        self.law = law
+        self.comm = cm.mesh.comm
+        self.forms = MeltForms(cm.mesh, law, rate_floor=rate_floor, quadrature_degree=quadrature_degree)
+        self.cmap = ConstraintMap(self.forms.W, cm)
+        self.n_fibres = self.cmap.n_fibres
+        self.rtol, self.max_iter = float(rtol), int(max_iter)
+        self.x = self.forms.w.x.petsc_vec
+        self._A = fem_petsc.create_matrix(self.forms.J)
+        self._Ar = None
+        self._F = fem_petsc.create_vector(self.forms.W)
+        self._r = self.cmap.create_reduced_vector()
+        self._dxm = self._r.duplicate()
+        self._full = self._F.duplicate()
+        self._ksp = make_ksp(self.comm, f"fibreflow{_count}_")
+        self._key = None
+        self.U = np.zeros((self.n_fibres, 2))
+        if self.forms.modes:
+            self.forms.set_relaxed()
+
+    @property
+    def force_scale(self) -> float:
+        """Residual units → µN per µm of fibre."""
+        return self.forms.eta_ref * FORCE_UNIT
+
+    @property
+    def num_dofs(self) -> int:
+        return self.forms.W.dofmap.index_map.size_global
+
+    # ---------------------------------------------------------------------------------
+    def _sync(self) -> None:
+        self.x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+
+    def _residual(self, form=None) -> float:
+        F = self._F
+        with F.localForm() as lf:
+            lf.set(0.0)
+        fem_petsc.assemble_vector(F, form or self.forms.F)
+        F.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        self.cmap.P.multTranspose(F, self._r)
+        return self._r.norm()
+
+    def _factorise(self, form) -> None:
+        A = self._A
+        A.zeroEntries()
+        fem_petsc.assemble_matrix(A, form)
+        A.assemble()
+        if self._Ar is None:
+            self._Ar = A.PtAP(self.cmap.P)
+        else:
+            A.PtAP(self.cmap.P, result=self._Ar)
+        self._ksp.setOperators(self._Ar)
+
+    def _solve_reduced(self, case: str) -> None:
+        self._ksp.solve(self._r, self._dxm)
+        reason = self._ksp.getConvergedReason()
+        if reason < 0:
+            raise ConvergenceError(f"{case}: linear solve failed (PETSc reason {reason})")
+
+    def _step(self, alpha: float) -> None:
+        self.cmap.P.mult(self._dxm, self._full)
+        self.x.axpy(-alpha, self._full)
+        self._sync()
+
+    def _impose(self, U) -> None:
+        """Set the fibre and prescribed parts of the state to U, keep the melt part."""
+        U = np.asarray(U, dtype=float).reshape(self.n_fibres, 2)
+        dU = U - self.U
+        for (k, d), e in self.cmap.E.items():
+            if dU[k, d] != 0.0:
+                # the fibre rows hold U exactly: add the change
+                self.x.axpy(dU[k, d], e)
+        self.U = U.copy()
+        self._sync()
+
+    def reset(self) -> None:
+        """Melt at rest, fibres at rest, no stress history."""
+        self.forms.reset()
+        self.U = np.zeros((self.n_fibres, 2))
+        self._key = None
+
+    # ---------------------------------------------------------------------------------
+    def solve(self, U, case: str = "fibre flow") -> SolveInfo:
+        """Solve the melt for fibre velocities ``U`` (n_fibres × 2, µm/s).
+
+        Linear laws: one solve, the factorisation reused while the matrix is unchanged.
+        Generalized Newtonian laws: Newton with a backtracking line search from the
+        Newtonian predictor.
+        """
+        U = np.asarray(U, dtype=float).reshape(self.n_fibres, 2)
+        if not np.all(np.isfinite(U)):
+            raise ValueError(f"{case}: fibre velocities must be finite, got {U.tolist()}")
+        t0 = time.perf_counter()
+        self._impose(U)
+        fm = self.forms
+        if fm.linear:
+            key = ("linear", self._dt_key())
+            refact = key != self._key
+            if refact:
+                self._factorise(fm.J)
+                self._key = key
+            r0 = self._residual()
+            if r0 > 0.0:
+                self._solve_reduced(case)
+                self._step(1.0)
+            r = self._residual()
+            info = SolveInfo(1, r / r0 if r0 else 0.0, refact, time.perf_counter() - t0)
+        else:
+            info = self._newton(case, t0)
+        if not np.all(np.isfinite(self.x.array)):
+            raise ConvergenceError(f"{case}: the solution is not finite")
+        return info
+
+    def _dt_key(self):
+        if not self.forms.modes:
+            return None
+        return float(self.forms._eta_eff.value)
+
+    def _newton(self, case: str, t0: float) -> SolveInfo:
+        fm = self.forms
+        self._key = None
+        scale = self._residual(fm.Fn)
+        self._factorise(fm.Jn)
+        if scale > 0:
+            self._solve_reduced(case)
+            self._step(1.0)
+        r = self._residual()
+        if not np.isfinite(r):
+            raise ConvergenceError(f"{case}: residual is not finite at the Newtonian predictor")
+        scale = max(scale, r)
+        if scale == 0.0 or r <= self.rtol * scale:
+            return SolveInfo(0, r / scale if scale else 0.0, True, time.perf_counter() - t0)
+        for k in range(1, self.max_iter + 1):
+            self._factorise(fm.J)
+            self._solve_reduced(case)
+            x_old = self.x.copy()
+            alpha, r_new = 1.0, np.inf
+            for _ in range(12):
+                self._step(alpha)
+                r_new = self._residual()
+                if np.isfinite(r_new) and r_new <= (1.0 - 1e-4 * alpha) * r:
+                    break
+                x_old.copy(self.x)
+                self._sync()
+                alpha *= 0.5
+            else:
+                self._step(alpha)
+                r_new = self._residual()
+            x_old.destroy()
+            if not np.isfinite(r_new):
+                raise ConvergenceError(f"{case}: Newton residual became {r_new} at iteration {k}")
+            r = r_new
+            log.debug("%s: Newton it %d, |r|/|r0| = %.3e, step %.3g", case, k, r / scale, alpha)
+            if r <= self.rtol * scale:
+                return SolveInfo(k, r / scale, True, time.perf_counter() - t0)
+        raise ConvergenceError(
+            f"{case}: Newton did not converge in {self.max_iter} iterations, residual {r / scale:.3e} (relative)")
+
+    # ---------------------------------------------------------------------------------
+    def forces(self) -> dict:
+        """Forces of the melt on every fibre at the current state, µN per µm
+        (n_fibres × 2 arrays): 'total', and its split into 'pressure' (−∫ p n ds: the
+        pressure drag) and 'viscous' (the deviatoric traction: the skin-friction drag)."""
+        out = {}
+        for name, form in (("total", self.forms.F), ("pressure", self.forms.F_press), ("viscous", self.forms.F_visc)):
+            self._residual(form)
+            out[name] = -self.force_scale * self.cmap.fibre_forces(self._F)
+        return out
+
+    def resistance(self, active, U_base=None):
+        """Resistance of a linear law: melt force on every fibre = −(R · U_a + g₀).
+
+        Args:
+            active: list of (k, d) fibre unknowns whose velocity varies (µm/s).
+            U_base: velocities of the fibre unknowns not in ``active`` (default zero).
+
+        Returns:
+            (R, g0): R of shape (n_fibres, 2, n_a) in µN per µm per (µm/s) and g0 of
+            shape (n_fibres, 2) in µN per µm: the response of every fibre, not only the
+            active ones. Costs one factorisation (reused if unchanged) and n_a + 1 solves.
+        """
+        if not self.forms.linear:
+            raise TypeError("resistance() needs a linear law (Newtonian or Maxwell); use solve() and forces()")
+        active = [tuple(a) for a in active]
+        base = np.zeros((self.n_fibres, 2)) if U_base is None else np.asarray(U_base, float).reshape(self.n_fibres, 2).copy()
+        for (k, d) in active:
+            base[k, d] = 0.0
+        self.solve(base, case="resistance: base state")
+        g0 = -self.forces()["total"]
+        R = np.empty((self.n_fibres, 2, len(active)))
+        for j, (k, d) in enumerate(active):
+            U = base.copy()
+            U[k, d] = 1.0
+            self.solve(U, case=f"resistance: fibre {k} {'xy'[d]}")
+            R[:, :, j] = -self.forces()["total"] - g0
+        self.solve(base, case="resistance: base state")
+        return R, g0
+
+    def destroy(self) -> None:
+        for obj in (self._ksp, self._A, self._F, self._r, self._dxm, self._full):
+            obj.destroy()
+        if self._Ar is not None:
+            self._Ar.destroy()
+        self.cmap.destroy()

@@ -1,0 +1,394 @@
+"""The two-fibre model (paper sec. 2.2, 3.1, Fig. 4, 6, 7).
+
+Two rigid fibres of diameter d_f in a cell periodic in x and y (width d_f + d_l, height
+from the volume fraction). Fibre 1 is held; fibre 2 is pressed onto it by F_N (−y) into
+contact at the clearance d_cl (step 1), then driven in +x at v_s with its y free, so that
+it slides round fibre 1 (step 2). Everything is measured at the instant of vertical
+alignment: the global rate γ̇ = v_s/h_f (h_f = d_f + d_cl, the centre distance), the
+force F_x that drives fibre 2 (the paper's reaction), and η_TwoFibre = (F_x/A)/γ̇ with
+A = (d_f + d_l) × 1 µm.
+
+Analysis (this module: ``"quasi-steady"``): the melt is solved at that one instant, on
+the aligned configuration, viscous (a Maxwell law in its relaxed, steady limit η_0; a
+generalized Newtonian law as it is). The contact then holds fibre 2 at d_cl, so its
+velocity is (v_s, 0); the normal contact force is F_y,FF = F_N − F_y,FM and, if the melt
+lifts fibre 2 (F_y,FM > F_N), fibre 2 leaves the contact with the separation rate that
+balances F_N (``separation_rate``). Friction: Coulomb, F_x,FF = μ_f F_y,FF; or the
+paper's threshold spring on fibre 2 with friction off, whose force has reached its
+plateau F_s = μ_f F_N by alignment when fibre 2 started at least one spring travel away
+(``start_offset``). For a linear law the melt force is R·U from one factorisation and
+two back-solves, so every rate costs nothing more.
+
+Signs of the reported forces (µN per µm of fibre):
+    F_x_FM   melt resistance to fibre 2's motion (positive opposes +x)
+    F_x_FF   resistance from fibre 1: friction (or the spring)
+    F_x      the driving force = the reaction at fibre 1, computed from fibre 1's side
+    F_y_FM   melt force on fibre 2 in +y (lift)
+    F_y_FF   contact force of fibre 1 on fibre 2 in +y (≥ 0)
+    F_N_check  the normal load recovered from fibre 1's side: F_y_FM + F_y_FF
+F_x and F_N_check are computed from the forces on fibre 1 (its melt force and the
+contact), so ``F_x = F_x_FM + F_x_FF`` and ``F_N_check = F_N`` are real checks: they hold
+only if the FE forces on the two fibres balance, as they must in a periodic cell.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .friction import Coulomb, ThresholdSpring
+from .melt import MeltLaw, check_rates
+
+__all__ = ["TwoFibreSetup", "TwoFibreResult", "TwoFibreModel", "DEFAULT_RATES", "DEFAULT_MESH", "run_two_fibre",
+           "no_polymer_path"]
+
+log = logging.getLogger(__name__)
+
+#: 13 rates log-spaced over 10⁻³ … 10³ 1/s, plus the paper's reference rates 0.5 and 4.
+DEFAULT_RATES = np.unique(np.concatenate([np.logspace(-3, 3, 13), [0.5, 4.0]]))
+
+
+@dataclass(frozen=True)
+class TwoFibreSetup:
+    """Parameters of the two-fibre model (µm, µN per µm).
+
+    Args:
+        d_f: fibre diameter (5 µm).
+        d_l: lateral spacing to the periodic neighbour (0.7 µm).
+        volume_fraction: sets the cell height (0.62).
+        d_cl: contact clearance, the surface gap in contact (0.01 µm).
+        F_N: normal force on fibre 2 (0.2 µN per µm), ≥ 0.
+        mu_f: Coulomb friction coefficient (0.05), ≥ 0.
+        friction: 'coulomb' (friction on) or 'spring' (friction off, threshold spring
+            on fibre 2 with F_s = μ_f F_N).
+        spring_travel: the travel over which the spring force rises (0.1 µm).
+        start_offset: how far left of alignment fibre 2 starts sliding, µm (0.5).
+        polymer: with melt (True) or friction only (False).
+    """
+
+    d_f: float = 5.0
+    d_l: float = 0.7
+    volume_fraction: float = 0.62
+    d_cl: float = 0.01
+    F_N: float = 0.2
+    mu_f: float = 0.05
+    friction: str = "coulomb"
+    spring_travel: float = 0.1
+    start_offset: float = 0.5
+    polymer: bool = True
+
+    def __post_init__(self):
+        for name in ("d_f", "d_l", "volume_fraction", "d_cl", "spring_travel", "start_offset"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be positive, got {v!r}")
+        for name in ("F_N", "mu_f"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be ≥ 0, got {v!r}")
+        if self.friction not in ("coulomb", "spring"):
+            raise ValueError(f"friction must be 'coulomb' or 'spring', got {self.friction!r}")
+        if self.start_offset >= self.d_f + self.d_cl:
+            raise ValueError(f"start_offset = {self.start_offset!r} µm is beyond the contact circle")
+
+    @property
+    def h_f(self) -> float:
+        """Centre distance at vertical alignment in contact, µm."""
+        return self.d_f + self.d_cl
+
+    @property
+    def area(self) -> float:
+        """A_TwoFibre = cell width × 1 µm, µm²."""
+        return self.d_f + self.d_l
+
+    @property
+    def F_s(self) -> float:
+        """Spring plateau μ_f F_N, µN per µm."""
+        return self.mu_f * self.F_N
+
+
+@dataclass
+class TwoFibreResult:
+    """Two-fibre sweep: one entry per rate (see the module docstring for signs).
+
+    Arrays: ``gamma_dot`` (1/s), ``v_s`` (µm/s), forces (µN per µm), ``d`` (µm, surface
+    gap at alignment), ``separation_rate`` (µm/s, > 0 when the melt lifts fibre 2),
+    ``eta`` (η_TwoFibre, Pa·s), ``in_contact`` (bool).
+    """
+
+    setup: TwoFibreSetup
+    law: dict | None
+    analysis: str
+    gamma_dot: np.ndarray
+    v_s: np.ndarray
+    F_x: np.ndarray
+    F_x_FM: np.ndarray
+    F_x_FF: np.ndarray
+    F_y_FM: np.ndarray
+    F_y_FF: np.ndarray
+    F_N_check: np.ndarray
+    d: np.ndarray
+    separation_rate: np.ndarray
+    in_contact: np.ndarray
+    eta: np.ndarray
+    mesh: dict = field(default_factory=dict)
+    provenance: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+
+    ARRAYS = ("gamma_dot", "v_s", "F_x", "F_x_FM", "F_x_FF", "F_y_FM", "F_y_FF", "F_N_check", "d",
+              "separation_rate", "in_contact", "eta")
+    UNITS = {"gamma_dot": "1/s", "v_s": "um/s", "F_x": "uN/um", "F_x_FM": "uN/um", "F_x_FF": "uN/um",
+             "F_y_FM": "uN/um", "F_y_FF": "uN/um", "F_N_check": "uN/um", "d": "um", "separation_rate": "um/s",
+             "in_contact": "bool", "eta": "Pa s"}
+
+    @property
+    def friction_only_force(self) -> float:
+        """F_x without polymer: μ_f F_N (or F_s), µN per µm."""
+        return self.setup.F_s
+
+    def at(self, rate: float) -> dict:
+        """Every quantity at the rate closest to ``rate`` (1/s)."""
+        i = int(np.argmin(np.abs(np.log(self.gamma_dot / rate))))
+        return {k: getattr(self, k)[i].item() for k in self.ARRAYS}
+
+    def save(self, path) -> None:
+        """Write to HDF5 (atomically): one dataset per quantity with its unit, the
+        setup, law, mesh and provenance as JSON attributes."""
+        import h5py
+
+        from .io import atomic_path
+
+        with atomic_path(path) as tmp:
+            with h5py.File(tmp, "w") as h:
+                h.attrs["kind"] = "cfpeek.two_fibre"
+                h.attrs["analysis"] = self.analysis
+                h.attrs["setup"] = json.dumps(asdict(self.setup))
+                h.attrs["law"] = json.dumps(self.law)
+                h.attrs["mesh"] = json.dumps(self.mesh)
+                h.attrs["provenance"] = json.dumps(self.provenance)
+                h.attrs["wall_s"] = self.wall_s
+                for k in self.ARRAYS:
+                    ds = h.create_dataset(k, data=np.asarray(getattr(self, k)))
+                    ds.attrs["unit"] = self.UNITS[k]
+
+    @classmethod
+    def load(cls, path) -> "TwoFibreResult":
+        """Read a file written by :meth:`save` (h5py and numpy only)."""
+        import h5py
+
+        with h5py.File(path, "r") as h:
+            if h.attrs.get("kind") != "cfpeek.two_fibre":
+                raise ValueError(f"{path} is not a cfpeek two-fibre result")
+            arrays = {k: h[k][()] for k in cls.ARRAYS}
+            return cls(setup=TwoFibreSetup(**json.loads(h.attrs["setup"])), law=json.loads(h.attrs["law"]),
+                       analysis=str(h.attrs["analysis"]), mesh=json.loads(h.attrs["mesh"]),
+                       provenance=json.loads(h.attrs["provenance"]), wall_s=float(h.attrs["wall_s"]), **arrays)
+
+
+def _resolve_law(law) -> MeltLaw:
+    if isinstance(law, MeltLaw):
+        return law
+    if isinstance(law, str):
+        from .calibration import peek_380C
+
+        return peek_380C(law)
+    raise TypeError(f"law must be a MeltLaw or one of 'cross', 'carreau-yasuda', 'maxwell', got {law!r}")
+
+
+def _contact_and_friction(setup: TwoFibreSetup, Fy_FM: float):
+    """Normal contact force and x-resistance from fibre 1 for a melt lift Fy_FM."""
+    N = setup.F_N - Fy_FM
+    in_contact = N >= 0.0
+    N = max(N, 0.0)
+    if setup.friction == "coulomb":
+        Fx_FF = Coulomb(setup.mu_f).sliding_force(N)
+    else:  # the spring is on fibre 2 itself: it resists whether or not the fibres touch
+        travel = setup.start_offset
+        Fx_FF = float(ThresholdSpring(setup.F_s, setup.spring_travel).force(travel))
+    return N, Fx_FF, in_contact
+
+
+class TwoFibreModel:
+    """The two-fibre model for one geometry, load and melt law; its melt response is
+    computed once (lazily, only with polymer) and reused by every friction variant.
+
+    Args:
+        setup: the model's parameters.
+        law: a :class:`~micro.melt.MeltLaw` or the name of a shipped PEEK law
+            ('maxwell', the paper's linear PRF, by default; 'cross'; 'carreau-yasuda').
+            Not used without polymer.
+        mesh: a :class:`~micro.mesh.MeshSpec` (default :data:`DEFAULT_MESH`).
+        analysis: 'quasi-steady' (one instant at vertical alignment).
+        comm: MPI communicator (default COMM_WORLD; unused without polymer).
+        solver_options: keyword arguments for :class:`~micro.fibre_flow.FibreFlowSolver`.
+    """
+
+    def __init__(self, setup: TwoFibreSetup = TwoFibreSetup(), *, law="maxwell", mesh=None,
+                 analysis: str = "quasi-steady", comm=None, solver_options=None):
+        if analysis != "quasi-steady":
+            raise ValueError(f"analysis must be 'quasi-steady', got {analysis!r}")
+        self.setup = setup
+        self.analysis = analysis
+        self.law = _resolve_law(law) if setup.polymer else None
+        self.mesh_spec = DEFAULT_MESH if mesh is None else mesh
+        self.comm = comm
+        self.solver_options = solver_options or {}
+        self._solver = None
+        self._R = None
+        self._melt = {}  # rate → (melt force on both fibres (2 × 2), separation rate)
+        self.mesh_info = {}
+        self.setup_wall_s = 0.0
+
+    def _ensure_solver(self):
+        if self._solver is not None:
+            return self._solver
+        from ._dolfinx import MPI
+        from .fibre_flow import FibreFlowSolver
+        from .geometry import two_fibre_cell
+        from .mesh import mesh_cell
+
+        t0 = time.perf_counter()
+        self.comm = self.comm or MPI.COMM_WORLD
+        st = self.setup
+        cell = two_fibre_cell(d_f=st.d_f, d_l=st.d_l, volume_fraction=st.volume_fraction, d_cl=st.d_cl)
+        cm = mesh_cell(cell, self.mesh_spec, comm=self.comm)
+        self._solver = FibreFlowSolver(cm, self.law, **self.solver_options)
+        self.mesh_info = dict(cm.info, dofs=self._solver.num_dofs, cell=cell.describe())
+        if self._solver.forms.linear:
+            self._R = self._solver.resistance([(1, 0), (1, 1)])
+        self.setup_wall_s = time.perf_counter() - t0
+        return self._solver
+
+    def melt_forces(self, rate: float):
+        """Melt force on both fibres (2 × 2, µN per µm) at vertical alignment for the
+        global rate ``rate`` (1/s), and fibre 2's separation rate (µm/s, 0 in contact)."""
+        if rate in self._melt:
+            return self._melt[rate]
+        st = self.setup
+        v = rate * st.h_f
+        solver = self._ensure_solver()
+        if self._R is not None:
+            R, g0 = self._R
+            M = -(R @ np.array([v, 0.0]) + g0)
+            uy = 0.0
+            if M[1, 1] > st.F_N:  # lift-off: the y velocity that balances F_N
+                uy = (-st.F_N - g0[1, 1] - R[1, 1, 0] * v) / R[1, 1, 1]
+                M = -(R @ np.array([v, uy]) + g0)
+        else:
+            case = f"two-fibre at {rate:g} 1/s"
+            solver.solve([[0.0, 0.0], [v, 0.0]], case=case)
+            M = solver.forces()["total"]
+            uy = 0.0
+            if M[1, 1] > st.F_N:
+                M, uy = _lift_off(solver, st, v, M, case)
+        self._melt[rate] = (np.array(M), float(uy))
+        return self._melt[rate]
+
+    def run(self, rates=DEFAULT_RATES, *, friction: str | None = None, show_progress: bool = True) -> TwoFibreResult:
+        """The sweep over ``rates`` (1/s); ``friction`` overrides the setup's
+        ('coulomb' or 'spring')."""
+        from .progress import progress
+        from .provenance import provenance
+
+        st = self.setup if friction is None else TwoFibreSetup(**{**asdict(self.setup), "friction": friction})
+        rates = check_rates(rates, "rate").ravel()
+        t0 = time.perf_counter()
+        n = rates.size
+        M = np.zeros((n, 2, 2))
+        sep = np.zeros(n)
+        if st.polymer:
+            self._ensure_solver()
+            for i, g in enumerate(progress(rates, desc="two-fibre rates", comm=self.comm, enable=show_progress)):
+                M[i], sep[i] = self.melt_forces(float(g))
+        F_x_FM, F_y_FM = -M[:, 1, 0], M[:, 1, 1]
+        F_y_FF, F_x_FF, contact = np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool)
+        for i in range(n):
+            F_y_FF[i], F_x_FF[i], contact[i] = _contact_and_friction(st, F_y_FM[i])
+        # from fibre 1's side: its support S1 = C − M1, C the contact force on fibre 2
+        # (−F_x_FF, +F_y_FF for Coulomb; a spring acts on fibre 2 from the frame)
+        coulomb = st.friction == "coulomb"
+        S1_x = (-F_x_FF if coulomb else 0.0) - M[:, 0, 0]
+        S1_y = F_y_FF - M[:, 0, 1]
+        F_x = -S1_x + (0.0 if coulomb else F_x_FF)
+        eta = (F_x / st.area) * 1e6 / rates
+        wall = time.perf_counter() - t0
+        res = TwoFibreResult(
+            setup=st, law=self.law.parameters() if self.law else None, analysis=self.analysis, gamma_dot=rates,
+            v_s=rates * st.h_f, F_x=F_x, F_x_FM=F_x_FM, F_x_FF=F_x_FF, F_y_FM=F_y_FM, F_y_FF=F_y_FF, F_N_check=S1_y,
+            d=np.full(n, st.d_cl), separation_rate=sep, in_contact=contact, eta=eta, mesh=self.mesh_info,
+            wall_s=wall,
+        )
+        res.provenance = provenance(self.comm, wall_s=wall, setup_wall_s=self.setup_wall_s)
+        values = np.column_stack([np.asarray(getattr(res, k), dtype=float) for k in TwoFibreResult.ARRAYS])
+        if not np.all(np.isfinite(values)):
+            raise FloatingPointError(f"two-fibre: a non-finite result at rates {rates[~np.isfinite(values).all(1)]}")
+        return res
+
+    def close(self) -> None:
+        if self._solver is not None:
+            self._solver.destroy()
+            self._solver = None
+
+
+def run_two_fibre(setup: TwoFibreSetup = TwoFibreSetup(), *, law="maxwell", rates=DEFAULT_RATES, mesh=None,
+                  analysis: str = "quasi-steady", comm=None, solver_options=None,
+                  show_progress: bool = True) -> TwoFibreResult:
+    """Run the two-fibre model once (see :class:`TwoFibreModel` for the arguments)."""
+    model = TwoFibreModel(setup, law=law, mesh=mesh, analysis=analysis, comm=comm, solver_options=solver_options)
+    try:
+        return model.run(rates, show_progress=show_progress)
+    finally:
+        model.close()
+
+
+def _lift_off(solver, setup, v, M, case):
+    """Secant iteration on fibre 2's y velocity until the melt lift equals F_N."""
+    def lift(uy):
+        solver.solve([[0.0, 0.0], [v, uy]], case=case + f", separation rate {uy:.3g} µm/s")
+        F = solver.forces()["total"]
+        return F, F[1, 1] - setup.F_N
+
+    a, fa = 0.0, M[1, 1] - setup.F_N
+    b = 1e-6 * max(v, 1e-12)
+    Mb, fb = lift(b)
+    for _ in range(60):
+        if abs(fb) <= 1e-10 * max(setup.F_N, abs(M[1, 1]), 1e-30):
+            return Mb, b
+        if fb == fa:
+            break
+        a, fa, b = b, fb, b - fb * (b - a) / (fb - fa)
+        Mb, fb = lift(b)
+    from .stokes import ConvergenceError
+
+    raise ConvergenceError(f"{case}: lift-off balance did not converge (residual {fb:.3e} µN)")
+
+
+def no_polymer_path(setup: TwoFibreSetup, x) -> dict:
+    """Without melt, the driving force along the path of fibre 2 round fibre 1 (rigid
+    contact at d_cl, Fig. 7a): fibre 2's centre at horizontal position ``x`` (µm,
+    0 = vertical alignment) on the contact circle.
+
+    Coulomb: D = F_N (μ cos θ − sin θ)/(cos θ + μ sin θ); spring with friction off:
+    D = F_spring(u) − F_N tan θ, with u the travel from ``x[0]``. θ = asin(x/h_f) is the
+    angle of the contact normal from vertical. Returns ``x``, ``theta`` and both forces
+    (µN per µm)."""
+    x = np.asarray(x, dtype=float)
+    if np.any(np.abs(x) >= setup.h_f):
+        raise ValueError(f"x must stay on the contact circle |x| < h_f = {setup.h_f:g} µm")
+    th = np.arcsin(x / setup.h_f)
+    mu, FN = setup.mu_f, setup.F_N
+    coul = FN * (mu * np.cos(th) - np.sin(th)) / (np.cos(th) + mu * np.sin(th))
+    u = x - x[0]
+    spring = ThresholdSpring(setup.F_s, setup.spring_travel).force(u) - FN * np.tan(th)
+    return {"x": x, "theta": th, "F_x_coulomb": coul, "F_x_spring": spring}
+
+
+from .mesh import MeshSpec  # noqa: E402  (light: a dataclass; the FE stack loads lazily)
+
+#: The default two-fibre mesh (see docs/two_fibre.md for the convergence study).
+DEFAULT_MESH = MeshSpec(h_max=0.1, h_min=0.01, gap_elements=1.0, order=2)
