@@ -55,3 +55,27 @@ def test_melt_job_same_numbers_on_two_ranks(tmp_path, mpiexec):
             continue
         atol = 1e-13 if "error" in k else 0.0  # the FE-vs-closed-form errors are round-off on both
         np.testing.assert_allclose(f2[k], f1[k], rtol=1e-10, atol=atol, err_msg=k)
+
+
+def _load_two_fibre(folder):
+    from micro.two_fibre import TwoFibreResult
+
+    return {p.stem: TwoFibreResult.load(p) for p in sorted(folder.glob("two_fibre_*.h5"))}
+
+
+@pytest.mark.mpi
+def test_two_fibre_example_same_numbers_on_two_ranks(tmp_path, mpiexec):
+    ex = str(ROOT / "examples" / "two_fibre.py")
+    p = run_cmd([sys.executable, ex, "--quick", "--out", str(tmp_path / "n1")])
+    run_cmd([mpiexec, "-n", "2", sys.executable, ex, "--quick", "--out", str(tmp_path / "n2")])
+    assert (tmp_path / "n1" / "two_fibre.png").stat().st_size > 20_000
+    assert "Cross" in p.stdout
+    r1, r2 = _load_two_fibre(tmp_path / "n1"), _load_two_fibre(tmp_path / "n2")
+    assert set(r1) == set(r2) == {"two_fibre_friction", "two_fibre_spring", "two_fibre_no_polymer", "two_fibre_Cross_melt"}
+    for name in r1:
+        if name != "two_fibre_no_polymer":  # no FE without polymer
+            assert r2[name].provenance["mpi_ranks"] == 2
+        for k in ("F_x", "F_x_FM", "F_x_FF", "F_y_FF", "F_N_check", "eta"):
+            np.testing.assert_allclose(getattr(r2[name], k), getattr(r1[name], k), rtol=1e-9, err_msg=f"{name}.{k}")
+        # the lift is the mesh-asymmetry residual (1e-6 of the drag): equal to that level
+        np.testing.assert_allclose(r2[name].F_y_FM, r1[name].F_y_FM, atol=1e-6 * np.abs(r1[name].F_x_FM).max() + 1e-300)
