@@ -223,15 +223,25 @@ class TwoFibreModel:
             ('maxwell', the paper's linear PRF, by default; 'cross'; 'carreau-yasuda').
             Not used without polymer.
         mesh: a :class:`~micro.mesh.MeshSpec` (default :data:`DEFAULT_MESH`).
-        analysis: 'quasi-steady' (one instant at vertical alignment).
+        analysis: 'quasi-steady' (one instant at vertical alignment, viscous) or
+            'transient' (step 2 followed in time from rest: fibre 2 driven at v_s for
+            the sliding time t_s = start_offset/v_s on the aligned configuration, the
+            melt's memory integrated in ``n_steps`` implicit steps; see
+            docs/two_fibre.md for what this leaves out). A generalized Newtonian melt has
+            no memory, so for it the two analyses coincide and the transient one is
+            not recomputed.
+        n_steps: time steps of the transient analysis.
         comm: MPI communicator (default COMM_WORLD; unused without polymer).
         solver_options: keyword arguments for :class:`~micro.fibre_flow.FibreFlowSolver`.
     """
 
     def __init__(self, setup: TwoFibreSetup = TwoFibreSetup(), *, law="maxwell", mesh=None,
-                 analysis: str = "quasi-steady", comm=None, solver_options=None):
-        if analysis != "quasi-steady":
-            raise ValueError(f"analysis must be 'quasi-steady', got {analysis!r}")
+                 analysis: str = "quasi-steady", n_steps: int = 5, comm=None, solver_options=None):
+        if analysis not in ("quasi-steady", "transient"):
+            raise ValueError(f"analysis must be 'quasi-steady' or 'transient', got {analysis!r}")
+        if int(n_steps) < 1:
+            raise ValueError(f"n_steps must be ≥ 1, got {n_steps!r}")
+        self.n_steps = int(n_steps)
         self.setup = setup
         self.analysis = analysis
         self.law = _resolve_law(law) if setup.polymer else None
@@ -259,7 +269,8 @@ class TwoFibreModel:
         cm = mesh_cell(cell, self.mesh_spec, comm=self.comm)
         self._solver = FibreFlowSolver(cm, self.law, **self.solver_options)
         self.mesh_info = dict(cm.info, dofs=self._solver.num_dofs, cell=cell.describe())
-        if self._solver.forms.linear:
+        self._memory = bool(self._solver.forms.modes) and self.analysis == "transient"
+        if self._solver.forms.linear and not self._memory:
             self._R = self._solver.resistance([(1, 0), (1, 1)])
         self.setup_wall_s = time.perf_counter() - t0
         return self._solver
@@ -272,7 +283,9 @@ class TwoFibreModel:
         st = self.setup
         v = rate * st.h_f
         solver = self._ensure_solver()
-        if self._R is not None:
+        if self._memory:
+            M, uy = self._transient_forces(solver, rate, v)
+        elif self._R is not None:
             R, g0 = self._R
             M = -(R @ np.array([v, 0.0]) + g0)
             uy = 0.0
@@ -288,6 +301,27 @@ class TwoFibreModel:
                 M, uy = _lift_off(solver, st, v, M, case)
         self._melt[rate] = (np.array(M), float(uy))
         return self._melt[rate]
+
+    def _transient_forces(self, solver, rate, v):
+        """Step 2 in time on the aligned configuration: fibre 2 at (v, 0) from rest for
+        t_s = start_offset / v, ``n_steps`` implicit steps; melt forces at the end."""
+        st = self.setup
+        t_s = st.start_offset / v
+        dt = t_s / self.n_steps
+        solver.reset()
+        solver.forms.set_time_step(dt)
+        U = np.array([[0.0, 0.0], [v, 0.0]])
+        for j in range(self.n_steps):
+            solver.solve(U, case=f"two-fibre transient at {rate:g} 1/s, step {j + 1}/{self.n_steps}")
+            if j < self.n_steps - 1:
+                solver.forms.update_history()
+        M = solver.forces()["total"]
+        uy = 0.0
+        if M[1, 1] > st.F_N:  # lift-off at the last step: its affine response in fibre 2's y velocity
+            R, g0 = solver.resistance([(1, 1)], U_base=U)
+            uy = (-st.F_N - g0[1, 1]) / R[1, 1, 0]
+            M = -(R[:, :, 0] * uy + g0)
+        return M, uy
 
     def run(self, rates=DEFAULT_RATES, *, friction: str | None = None, show_progress: bool = True) -> TwoFibreResult:
         """The sweep over ``rates`` (1/s); ``friction`` overrides the setup's
@@ -323,7 +357,8 @@ class TwoFibreModel:
             d=np.full(n, st.d_cl), separation_rate=sep, in_contact=contact, eta=eta, mesh=self.mesh_info,
             wall_s=wall,
         )
-        res.provenance = provenance(self.comm, wall_s=wall, setup_wall_s=self.setup_wall_s)
+        res.provenance = provenance(self.comm, wall_s=wall, setup_wall_s=self.setup_wall_s,
+                                    n_steps=self.n_steps if self.analysis == "transient" else None)
         values = np.column_stack([np.asarray(getattr(res, k), dtype=float) for k in TwoFibreResult.ARRAYS])
         if not np.all(np.isfinite(values)):
             raise FloatingPointError(f"two-fibre: a non-finite result at rates {rates[~np.isfinite(values).all(1)]}")
@@ -336,10 +371,11 @@ class TwoFibreModel:
 
 
 def run_two_fibre(setup: TwoFibreSetup = TwoFibreSetup(), *, law="maxwell", rates=DEFAULT_RATES, mesh=None,
-                  analysis: str = "quasi-steady", comm=None, solver_options=None,
+                  analysis: str = "quasi-steady", n_steps: int = 5, comm=None, solver_options=None,
                   show_progress: bool = True) -> TwoFibreResult:
     """Run the two-fibre model once (see :class:`TwoFibreModel` for the arguments)."""
-    model = TwoFibreModel(setup, law=law, mesh=mesh, analysis=analysis, comm=comm, solver_options=solver_options)
+    model = TwoFibreModel(setup, law=law, mesh=mesh, analysis=analysis, n_steps=n_steps, comm=comm,
+                          solver_options=solver_options)
     try:
         return model.run(rates, show_progress=show_progress)
     finally:
