@@ -70,6 +70,104 @@ def melt() -> str:
     return "\n".join(L)
 
 
+def _plot_convergence(conv, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from micro.io import atomic_path
+
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
+    for law, mk in (("maxwell", "o-"), ("cross", "s--")):
+        d = conv["laws"][law]
+        rows = d["ladder"]
+        for i, g in enumerate(d["rates"]):
+            err = [r["rel_err_vs_extrapolated"][i] for r in rows]
+            axs[0].loglog([r["wall_s"] for r in rows], err, mk, label=f"{law}, {g:g} 1/s")
+            axs[1].loglog([r["h_max"] for r in rows], err, mk, label=f"{law}, {g:g} 1/s")
+    axs[0].set_xlabel("wall time per rung (s)")
+    axs[1].set_xlabel("h_max (µm); h_min = h_max/10")
+    for ax in axs:
+        ax.set_ylabel("|η − η_extrapolated| / η")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    axs[0].set_title("two-fibre η_TwoFibre: error against run time")
+    axs[1].set_title("error against mesh size")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+
+
+def two_fibre() -> str:
+    conv, speed, speed2, paper = (load("two_fibre_convergence"), load("two_fibre_speed"), load("two_fibre_speed_np2"),
+                                  load("two_fibre_paper"))
+    L = ["# Two-fibre model (measured)", "",
+         "Rendered by `bench/render_docs.py` from `bench/results/two_fibre_*.json`, measured by "
+         "`.venv/bin/python bench/two_fibre_paper.py`, `bench/two_fibre_convergence.py` and "
+         "`bench/two_fibre_speed.py` (also under `.venv/bin/mpiexec -n 2`).", ""]
+    if paper:
+        q, t, c = paper["runs"]["PRF quasi-steady"], paper["runs"]["PRF transient"], paper["runs"]["Cross quasi-steady"]
+        L += ["## Against the paper (sec. 3.1, Fig. 6, 7)", "",
+              "Default mesh; μ_f = 0.05, F_N = 0.2 µN, d_cl = 0.01 µm. PRF: the calibrated four-mode linear melt.", "",
+              "| quantity | paper | PRF quasi-steady | PRF transient | Cross quasi-steady |", "|---|---|---|---|---|"]
+
+        def row(label, paper_v, key, fmt):
+            L.append(f"| {label} | {paper_v} | {fmt(q[key])} | {fmt(t[key])} | {fmt(c[key])} |")
+
+        row("F_x / μ_f F_N at 0.001 1/s", "≈ 1 (virtually identical)", "F_x_over_muFN_at_0.001", lambda v: f"{v:.4f}")
+        row("F_x / μ_f F_N at 0.01 1/s", "≈ 1", "F_x_over_muFN_at_0.01", lambda v: f"{v:.4f}")
+        row("F_x at 0.1 1/s (µN)", "≈ 0.02 (double)", "F_x_at_0.1_uN", lambda v: f"{v:.4f}")
+        row("F_x / μ_f F_N at 1000 1/s", "> 1000", "F_x_over_muFN_at_1000", lambda v: f"{v:.4g}")
+        row("log-log slope of η, 0.1 … 100 1/s", "≈ 0 (near-Newtonian)", "eta_slope_0.1_to_100", lambda v: f"{v:+.3f}")
+        row("log-log slope of η, 100 … 1000 1/s", "< 0 (shear-thinning)", "eta_slope_100_to_1000", lambda v: f"{v:+.3f}")
+        row("lift F_y,FM at 0.01 1/s (µN)", "small, negative", "F_y_FM_at_0.01_uN", lambda v: f"{v:.2e}")
+        row("lift F_y,FM at 1000 1/s (µN)", "positive, rising", "F_y_FM_at_1000_uN", lambda v: f"{v:.2e}")
+        row("contact distance at 1000 1/s (µm)", "0.01 + 0.00015", "d_at_1000_um", lambda v: f"{v:.5f}")
+        rs = paper["resistance_fibre2"]
+        L += ["", f"Resistance of fibre 2 at alignment (PRF, viscous; µN per µm per µm/s): sliding R_xx = {rs['R_xx']:.4g}, "
+              f"squeeze R_yy = {rs['R_yy']:.4g} (R_yy/R_xx = {rs['R_yy_over_R_xx']:.0f}), coupling R_yx = {rs['R_yx']:.1e} "
+              "(zero by symmetry; what is left is the mesh's asymmetry)."]
+        sv = paper["spring_vs_friction_max_rel"]
+        L += ["", f"Spring instead of friction (Fig. 7b): largest |ΔF_x|/F_x over all rates "
+              f"{sv['quasi-steady']:.1e} (quasi-steady), {sv['transient']:.1e} (transient).", "",
+              "Transient against quasi-steady, and how it depends on how far fibre 2 slides before alignment "
+              "(`start_offset`, default 0.5 µm):", "",
+              "| start_offset (µm) | F_x ratio at 100 1/s | F_x ratio at 1000 1/s |", "|---|---|---|"]
+        for s in paper["start_offset_sensitivity"]:
+            L.append(f"| {s['start_offset_um']:g} | {s['ratio_at_100']:.4f} | {s['ratio_at_1000']:.4f} |")
+        L.append("")
+    if conv:
+        _plot_convergence(conv, DOCS / "two_fibre_convergence.png")
+        L += ["## Mesh convergence: error against run time", "",
+              f"{conv['note'].capitalize()}. Error against the Richardson extrapolation from the three finest rungs; "
+              "order from successive rungs; wall time = meshing + set-up + solves (JIT warm), 1 rank.", "",
+              "![convergence](two_fibre_convergence.png)", ""]
+        for law, d in conv["laws"].items():
+            L += [f"**{law} melt**, η_TwoFibre at " + ", ".join(f"{g:g}" for g in d["rates"]) + " 1/s:", "",
+                  "| s | triangles | dofs | " + " | ".join(f"error @ {g:g}" for g in d["rates"]) + " | order | wall (s) |",
+                  "|---|---|---|" + "---|" * len(d["rates"]) + "---|---|"]
+            for r in d["ladder"]:
+                order = " / ".join(f"{o:.2f}" for o in r["order"]) if "order" in r else "–"
+                L.append(f"| {r['s']:g} | {r['triangles']} | {r['dofs']} | "
+                         + " | ".join(f"{e:.1e}" for e in r["rel_err_vs_extrapolated"]) + f" | {order} | {r['wall_s']:.2f} |")
+            L.append("")
+        L += [f"Peak memory of the ladder run: {conv['peak_rss_mb']:.0f} MB.", ""]
+    if speed:
+        L += ["## Speed (default mesh)", "", "| sweep | 1 rank (s) | 2 ranks (s) | target |", "|---|---|---|---|"]
+        qs = speed["quasi_steady"]
+        qs2 = speed2["quasi_steady"] if speed2 else {}
+        for key, label, target in (("maxwell", "PRF quasi-steady: 15 rates × friction, spring, no polymer", "≤ 10 s"),
+                                   ("cross", "Cross quasi-steady: the same", "≤ 10 s"),
+                                   ("maxwell_transient", "PRF transient (5 steps a rate): the same", "≤ 120 s")):
+            w2 = f"{qs2[key]['wall_s']:.2f}" if key in qs2 else "–"
+            L.append(f"| {label} | {qs[key]['wall_s']:.2f} | {w2} | {target} |")
+        L += ["", f"Peak memory (1 rank, whole process): {speed['peak_rss_mb']:.0f} MB. "
+              f"The paper: {speed['paper_per_rate']} per rate.", ""]
+    return "\n".join(L)
+
+
 if __name__ == "__main__":
     import sys
 
@@ -77,8 +175,9 @@ if __name__ == "__main__":
     from micro.io import atomic_path
 
     DOCS.mkdir(parents=True, exist_ok=True)
-    text = melt()
-    if text:
-        with atomic_path(DOCS / "melt.md") as tmp:
-            tmp.write_text(text)
-        print("wrote", DOCS / "melt.md")
+    for name, fn in (("melt", melt), ("two_fibre", two_fibre)):
+        text = fn()
+        if text:
+            with atomic_path(DOCS / f"{name}.md") as tmp:
+                tmp.write_text(text)
+            print("wrote", DOCS / f"{name}.md")

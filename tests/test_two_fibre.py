@@ -105,3 +105,65 @@ def test_bad_rates_and_analysis():
         m.run([0.1, 0.0])
     with pytest.raises(ValueError, match="analysis"):
         TwoFibreModel(analysis="explicit")
+
+
+# ------------------------------------------------------------------------------------
+# transient analysis
+
+
+@pytest.fixture(scope="module")
+def transient():
+    m = TwoFibreModel(TwoFibreSetup(), law="maxwell", analysis="transient", n_steps=5)
+    yield m
+    m.close()
+
+
+def test_transient_follows_the_correspondence_principle(transient, coulomb):
+    """On a fixed configuration the velocity field of a linear viscoelastic melt is the
+    Newtonian one, so the melt force after sliding for t_s is the quasi-steady force
+    times η⁺(t_s)/η_0: the FE time stepping must reproduce that."""
+    from micro.calibration import peek_380C
+
+    r = transient.run(DEFAULT_RATES, show_progress=False)
+    law = peek_380C("maxwell")
+    t_s = r.setup.start_offset / r.v_s
+    expect = coulomb.F_x_FM * law.shear_viscosity(1.0, t_s) / law.eta0  # η⁺ at t = strain/rate
+    np.testing.assert_allclose(r.F_x_FM, expect, rtol=1e-4)
+    np.testing.assert_allclose(r.F_x_FM + r.F_x_FF, r.F_x, rtol=1e-6)
+    np.testing.assert_allclose(r.F_N_check, r.setup.F_N, rtol=1e-6)
+    # memory matters only where t_s is not long against the relaxation times
+    assert r.at(1e-3)["F_x"] == pytest.approx(coulomb.at(1e-3)["F_x"], rel=1e-9)
+    assert r.at(1000.0)["F_x"] < 0.95 * coulomb.at(1000.0)["F_x"]
+    assert r.analysis == "transient"
+
+
+@pytest.mark.parametrize("rate, n_steps", [(1e-3, 1), (1e-3, 5), (2500.0, 1), (2500.0, 200)])
+def test_transient_steps_far_above_and_below_the_relaxation_time(rate, n_steps):
+    """dt from 4·10⁶ λ_min (10⁻³ 1/s, one step) to 0.05 λ_min (2500 1/s, 200 steps)."""
+    from micro.calibration import peek_380C
+
+    from micro.mesh import MeshSpec
+
+    m = TwoFibreModel(TwoFibreSetup(), analysis="transient", n_steps=n_steps, mesh=MeshSpec(h_max=0.2, h_min=0.01))
+    r = m.run([rate], show_progress=False)
+    q = TwoFibreModel(TwoFibreSetup(), mesh=m.mesh_spec).run([rate], show_progress=False)
+    m.close()
+    law = peek_380C("maxwell")
+    t_s = r.setup.start_offset / r.v_s[0]
+    assert np.isfinite(r.F_x[0])
+    assert r.F_x_FM[0] == pytest.approx(q.F_x_FM[0] * float(law.shear_viscosity(1.0, t_s)) / law.eta0, rel=1e-4)
+
+
+def test_transient_of_a_memoryless_melt_is_the_quasi_steady_answer():
+    from micro.mesh import MeshSpec
+
+    mesh = MeshSpec(h_max=0.2, h_min=0.01)
+    q = TwoFibreModel(TwoFibreSetup(), law="cross", mesh=mesh).run([0.1, 100.0], show_progress=False)
+    t = TwoFibreModel(TwoFibreSetup(), law="cross", mesh=mesh, analysis="transient").run([0.1, 100.0], show_progress=False)
+    np.testing.assert_allclose(t.F_x, q.F_x, rtol=1e-12)
+
+
+def test_transient_spring_matches_friction(transient):
+    a = transient.run([0.01, 4.0, 1000.0], show_progress=False)
+    b = transient.run([0.01, 4.0, 1000.0], friction="spring", show_progress=False)
+    np.testing.assert_allclose(b.F_x, a.F_x, rtol=0.02)
