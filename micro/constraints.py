@@ -12,8 +12,14 @@ Taylor–Hood dof vector:
 * ``E_kd`` is the lift of fibre k moving rigidly with unit velocity in direction d
   (d = 0: x, 1: y): 1 at every velocity dof of component d on the fibre's surface,
   periodic copies included. Fibres translate and do not rotate, as in the paper.
+* ``J_ab`` is the lift of a macroscopic velocity gradient Ḡ (∂u_a/∂x_b, 1/s): the
+  velocity is Ḡ·x plus a periodic fluctuation, so a dof on the East (North) side is its
+  West (South) partner plus Ḡ·(L_x, 0) (Ḡ·(0, L_y)). J_ab holds that jump, L_b at the
+  side's dofs of component a. These are the paper's control nodes n1…n4: J_abᵀ F is
+  the reaction conjugate to Ḡ_ab, i.e. the cell area times the macroscopic stress Σ_ab.
 * ``x_D`` holds prescribed values (here: zero at one pinned pressure dof, which fixes
-  the constant left free by a fully periodic flow).
+  the constant left free by a fully periodic flow, and, in a cell without fibres, zero
+  velocity at one dof, which fixes the free rigid translation).
 
 With F(x) the assembled residual (force the melt's state leaves unbalanced at each
 test function), the reduced equations are Pᵀ F(x) = 0, and E_kdᵀ F(x) is exactly the
@@ -51,8 +57,9 @@ class ConstraintMap:
     Args:
         W: the Taylor–Hood mixed space on ``cm.mesh``.
         cm: the meshed cell (its facet tags name the fibre surfaces).
-        pin_pressure: fix the pressure at one dof (needed when no boundary carries a
-            traction, as in a fully periodic cell).
+        pin_pressure: fix the pressure at one dof. ``"auto"`` (default) pins it when
+            the cell is periodic on all sides (no boundary carries a traction, so the
+            pressure is otherwise fixed only up to a constant).
 
     Attributes:
         P: PETSc Mat, full dofs × reduced melt dofs.
@@ -61,10 +68,11 @@ class ConstraintMap:
         n_fibres: number of fibres.
     """
 
-    def __init__(self, W, cm: CellMesh, *, pin_pressure: bool = True):
+    def __init__(self, W, cm: CellMesh, *, pin_pressure="auto"):
         self.W = W
         self.cm = cm
         cell = cm.cell
+        self.cell = cell
         mesh = cm.mesh
         comm = mesh.comm
         self.comm = comm
@@ -120,6 +128,8 @@ class ConstraintMap:
             canon[n, 1] -= cell.Ly
             slave |= n
         fibre_dof = (fib >= 0) & (comp < 2)
+        if pin_pressure == "auto":
+            pin_pressure = all(cell.periodic)
 
         # targets of non-slave dofs: free (numbered), fibre (k, d), or fixed
         kind = np.full(n_local, _FREE, dtype=np.int64)
@@ -133,6 +143,12 @@ class ConstraintMap:
             pinned_g = comm.allreduce(mine, op=MPI.MIN)
             kind[gidx == pinned_g] = _FIXED
         self.pinned_pressure_dof = pinned_g
+        if nf == 0:  # pure melt: nothing anchors the velocity; fix one node's velocity
+            for c in (0, 1):
+                cand = (comp == c) & ~slave
+                cand[n_owned:] = False
+                mine = int(gidx[cand].min()) if cand.any() else np.iinfo(np.int64).max
+                kind[gidx == comm.allreduce(mine, op=MPI.MIN)] = _FIXED
         free_owned = (kind[:n_owned] == _FREE) & ~slave[:n_owned]
         n_free = int(free_owned.sum())
         offset = comm.exscan(n_free) or 0
@@ -157,7 +173,7 @@ class ConstraintMap:
         tgt_kind = kind.copy()
         tgt_red = red.copy()
         tgt_fib = fib.copy()
-        if slave.any() or comm.allreduce(int(slave.any()), op=MPI.MAX):
+        if comm.allreduce(int(slave.any()), op=MPI.MAX):  # collective: every rank must call it
             on_master_side = np.zeros(n_local, dtype=bool)
             if cell.periodic[0]:
                 on_master_side |= np.abs(coords[:, 0]) < tol
@@ -220,6 +236,20 @@ class ConstraintMap:
                 n_dofs = comm.allreduce(int(sel.sum()), op=MPI.SUM)
                 if n_dofs == 0:
                     raise RuntimeError(f"fibre {k} has no velocity dofs on its surface")
+        # macroscopic-gradient lifts (the control nodes): the jump across periodic sides
+        shift = coords - canon
+        self.J = {}
+        for a in (0, 1):
+            for b in (0, 1):
+                if not cell.periodic[b]:
+                    continue
+                v = dolfinx.fem.petsc.create_vector(W)
+                with v.localForm() as lf:
+                    lf.set(0.0)
+                sel = slave[:n_owned] & (comp[:n_owned] == a)
+                v.array[sel] = shift[:n_owned][sel, b]
+                v.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+                self.J[(a, b)] = v
         self.x_D = dolfinx.fem.petsc.create_vector(W)
         with self.x_D.localForm() as lf:
             lf.set(0.0)
@@ -252,8 +282,17 @@ class ConstraintMap:
             out[k, d] = e.dot(F)
         return out
 
+    def macro_reactions(self, F: PETSc.Vec) -> np.ndarray:
+        """J_abᵀ F for every available (a, b): the reactions conjugate to the
+        macroscopic velocity gradient (2 × 2, NaN where the side is not periodic),
+        in the residual's units times length."""
+        out = np.full((2, 2), np.nan)
+        for (a, b), j in self.J.items():
+            out[a, b] = j.dot(F)
+        return out
+
     def destroy(self) -> None:
         self.P.destroy()
-        for e in self.E.values():
+        for e in list(self.E.values()) + list(self.J.values()):
             e.destroy()
         self.x_D.destroy()

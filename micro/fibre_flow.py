@@ -69,6 +69,7 @@ class FibreFlowSolver:
         self._ksp = make_ksp(self.comm, f"fibreflow{_count}_")
         self._key = None
         self.U = np.zeros((self.n_fibres, 2))
+        self.G = np.zeros((2, 2))
         if self.forms.modes:
             self.forms.set_relaxed()
 
@@ -116,26 +117,38 @@ class FibreFlowSolver:
         self.x.axpy(-alpha, self._full)
         self._sync()
 
-    def _impose(self, U) -> None:
-        """Set the fibre and prescribed parts of the state to U, keep the melt part."""
+    def _impose(self, U, G) -> None:
+        """Set the fibre velocities U and the macroscopic gradient G in the state, keep
+        the melt part (the fibre and jump rows hold them exactly: add the change)."""
         U = np.asarray(U, dtype=float).reshape(self.n_fibres, 2)
+        G = np.zeros((2, 2)) if G is None else np.asarray(G, dtype=float).reshape(2, 2)
+        for (a, b), val in np.ndenumerate(G):
+            if val != 0.0 and (a, b) not in self.cmap.J:
+                raise ValueError(f"a macroscopic gradient component G[{a},{b}] needs a cell periodic in "
+                                 f"{'xy'[b]}")
         dU = U - self.U
         for (k, d), e in self.cmap.E.items():
             if dU[k, d] != 0.0:
-                # the fibre rows hold U exactly: add the change
                 self.x.axpy(dU[k, d], e)
-        self.U = U.copy()
+        dG = G - self.G
+        for (a, b), j in self.cmap.J.items():
+            if dG[a, b] != 0.0:
+                self.x.axpy(dG[a, b], j)
+        self.U, self.G = U.copy(), G.copy()
         self._sync()
 
     def reset(self) -> None:
         """Melt at rest, fibres at rest, no stress history."""
         self.forms.reset()
         self.U = np.zeros((self.n_fibres, 2))
+        self.G = np.zeros((2, 2))
         self._key = None
 
     # ---------------------------------------------------------------------------------
-    def solve(self, U, case: str = "fibre flow") -> SolveInfo:
-        """Solve the melt for fibre velocities ``U`` (n_fibres × 2, µm/s).
+    def solve(self, U, case: str = "fibre flow", G=None) -> SolveInfo:
+        """Solve the melt for fibre velocities ``U`` (n_fibres × 2, µm/s) and the
+        macroscopic velocity gradient ``G`` (2 × 2, G[a, b] = ∂u_a/∂x_b, 1/s; default
+        zero: the cell does not deform).
 
         Linear laws: one solve, the factorisation reused while the matrix is unchanged.
         Generalized Newtonian laws: Newton with a backtracking line search from the
@@ -144,8 +157,10 @@ class FibreFlowSolver:
         U = np.asarray(U, dtype=float).reshape(self.n_fibres, 2)
         if not np.all(np.isfinite(U)):
             raise ValueError(f"{case}: fibre velocities must be finite, got {U.tolist()}")
+        if G is not None and not np.all(np.isfinite(G)):
+            raise ValueError(f"{case}: the macroscopic gradient must be finite, got {np.asarray(G).tolist()}")
         t0 = time.perf_counter()
-        self._impose(U)
+        self._impose(U, G)
         fm = self.forms
         if fm.linear:
             key = ("linear", self._dt_key())
@@ -221,6 +236,14 @@ class FibreFlowSolver:
             out[name] = -self.force_scale * self.cmap.fibre_forces(self._F)
         return out
 
+    def macro_stress(self) -> np.ndarray:
+        """Macroscopic (cell-average) stress Σ, Pa (2 × 2): the reactions of the
+        control nodes over the cell area Lx·Ly; NaN for a component whose side is not
+        periodic. It includes the force dipoles of the fibres held at their velocities."""
+        self._residual()
+        cell = self.cmap.cell
+        return self.forms.eta_ref * self.cmap.macro_reactions(self._F) / (cell.Lx * cell.Ly)
+
     def resistance(self, active, U_base=None):
         """Resistance of a linear law: melt force on every fibre = −(R · U_a + g₀).
 
@@ -249,6 +272,59 @@ class FibreFlowSolver:
             R[:, :, j] = -self.forces()["total"] - g0
         self.solve(base, case="resistance: base state")
         return R, g0
+
+    def tangent_resistance(self, active) -> np.ndarray:
+        """dM/dU at the current state: how the melt force on every fibre (n_fibres × 2)
+        changes with the velocity of each fibre unknown in ``active``; shape
+        (n_fibres, 2, n_a), µN per µm per (µm/s). Uses the last factorised Jacobian
+        (exact for a linear law; the last Newton iterate's for a non-linear one)."""
+        if self._Ar is None:
+            raise RuntimeError("tangent_resistance() needs a solve first")
+        A, P = self._A, self.cmap.P
+        y = self._full.duplicate()
+        w = self._full.duplicate()
+        out = np.empty((self.n_fibres, 2, len(active)))
+        for j, (k, d) in enumerate(active):
+            A.mult(self.cmap.E[(k, d)], y)
+            P.multTranspose(y, self._r)
+            self._solve_reduced(f"tangent resistance, fibre {k} {'xy'[d]}")
+            P.mult(self._dxm, w)
+            w.aypx(-1.0, self.cmap.E[(k, d)])  # w = E_j − P z
+            A.mult(w, y)
+            out[:, :, j] = -self.force_scale * self.cmap.fibre_forces(y)
+        y.destroy()
+        w.destroy()
+        return out
+
+    def solve_loads(self, U, free, F_ext, *, G=None, rtol: float = 1e-9, max_iter: int = 30,
+                    case: str = "fibre loads") -> tuple[np.ndarray, SolveInfo]:
+        """Fibres with prescribed forces: the velocity of every unknown (k, d) in
+        ``free`` is found so that the melt force balances the external force
+        ``F_ext[k, d]`` (µN per µm); the others keep their velocity in ``U`` (µm/s).
+
+        Newton on the free velocities with the tangent resistance: one iteration for a
+        linear law. Returns the velocities (n_fibres × 2) and the last melt solve's info.
+
+        Raises:
+            ConvergenceError: the force balance did not converge (names the residual).
+        """
+        U = np.array(U, dtype=float).reshape(self.n_fibres, 2)
+        F_ext = np.asarray(F_ext, dtype=float).reshape(self.n_fibres, 2)
+        free = [tuple(a) for a in free]
+        if not free:
+            return U, self.solve(U, case=case, G=G)
+        ks, ds = [k for k, _ in free], [d for _, d in free]
+        scale = max(np.abs(F_ext[ks, ds]).max(), 1e-300)
+        for it in range(1, max_iter + 1):
+            info = self.solve(U, case=f"{case}, iteration {it}", G=G)
+            M = self.forces()["total"]
+            r = M[ks, ds] + F_ext[ks, ds]
+            if np.abs(r).max() <= rtol * max(scale, np.abs(M[ks, ds]).max()):
+                return U, info
+            Rt = self.tangent_resistance(free)[ks, ds, :]
+            U[ks, ds] -= np.linalg.solve(Rt, r)
+        raise ConvergenceError(f"{case}: fibre force balance did not converge in {max_iter} iterations "
+                               f"(residual {np.abs(r).max():.3e} µN per µm)")
 
     def destroy(self) -> None:
         for obj in (self._ksp, self._A, self._F, self._r, self._dxm, self._full):

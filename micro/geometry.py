@@ -51,8 +51,8 @@ class PeriodicCell:
 
     Args:
         Lx, Ly: cell size, µm.
-        fibres: the fibres (centres may lie anywhere in the cell; fibres crossing a
-            periodic side are wrapped).
+        fibres: the fibres (centres in the cell; fibres crossing a periodic side are
+            wrapped). May be empty: a cell of pure melt.
         periodic: (in x, in y).
         clearance: the minimum surface-to-surface distance allowed between fibres, µm
             (the paper's contact clearance d_cl); arrangements closer than this are
@@ -71,9 +71,7 @@ class PeriodicCell:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise GeometryError(f"{name} must be positive, got {v!r}")
-        fibres = tuple(self.fibres)
-        if not fibres:
-            raise GeometryError("the cell holds no fibre")
+        fibres = tuple(self.fibres)  # an empty cell (pure melt) is allowed
         for f in fibres:
             if not isinstance(f, Fibre):
                 raise GeometryError(f"fibres must be micro.geometry.Fibre, got {type(f).__name__}")

@@ -94,7 +94,7 @@ def _size_function(cell: PeriodicCell, spec: MeshSpec):
         f = cell.fibres[k]
         for (sx, sy) in cell.shifts():
             imgs.append((f.x + sx, f.y + sy, f.r))
-    B = max(2.0 * reach, 0.5 * min(f.r for f in cell.fibres))
+    B = max(2.0 * reach, 0.5 * min((f.r for f in cell.fibres), default=reach))
     nx, ny = max(1, int(math.ceil(cell.Lx / B))), max(1, int(math.ceil(cell.Ly / B)))
     bx, by = cell.Lx / nx, cell.Ly / ny
     buckets = [[[] for _ in range(ny)] for _ in range(nx)]
@@ -194,29 +194,36 @@ def _build(gmsh, cell: PeriodicCell, spec: MeshSpec) -> None:
         for (x, y, r, _s) in cell.images(k):
             disks.append((2, occ.addDisk(x, y, 0.0, r, r)))
             owner.append((k, x, y, r))
-    out, _ = occ.cut([(2, rect)], disks, removeObject=True, removeTool=True)
+    if disks:
+        out, _ = occ.cut([(2, rect)], disks, removeObject=True, removeTool=True)
+    else:
+        out = [(2, rect)]
     occ.synchronize()
     surfaces = [t for d, t in out if d == 2]
     if not surfaces:
         raise GeometryError("the fibres fill the cell: no melt left to mesh")
-    tol = 1e-7 * max(cell.Lx, cell.Ly)
+    tol = 1e-9 * max(cell.Lx, cell.Ly)
     sides = {WEST: [], EAST: [], SOUTH: [], NORTH: []}
     fibre_curves = {k: [] for k in range(len(cell.fibres))}
     for _, c in gmsh.model.getBoundary([(2, s) for s in surfaces], oriented=False, combined=False):
         c = abs(c)
-        x0, y0, _, x1, y1, _ = gmsh.model.getBoundingBox(1, c)
-        if abs(x0) < tol and abs(x1) < tol:
+        # classify by a point inside the curve (OCC bounding boxes are padded, so they
+        # are no test at the 1e-7 level): a side segment's midpoint lies on the side, a
+        # fibre arc's never does
+        lo, hi = gmsh.model.getParametrizationBounds(1, c)
+        px, py, _ = gmsh.model.getValue(1, c, [0.5 * (lo[0] + hi[0])])
+        if abs(px) < tol:
             sides[WEST].append(c)
-        elif abs(x0 - cell.Lx) < tol and abs(x1 - cell.Lx) < tol:
+        elif abs(px - cell.Lx) < tol:
             sides[EAST].append(c)
-        elif abs(y0) < tol and abs(y1) < tol:
+        elif abs(py) < tol:
             sides[SOUTH].append(c)
-        elif abs(y0 - cell.Ly) < tol and abs(y1 - cell.Ly) < tol:
+        elif abs(py - cell.Ly) < tol:
             sides[NORTH].append(c)
         else:
-            lo, hi = gmsh.model.getParametrizationBounds(1, c)
-            px, py, _ = gmsh.model.getValue(1, c, [0.5 * (lo[0] + hi[0])])
             dist = [abs(math.hypot(px - x, py - y) - r) for (_, x, y, r) in owner]
+            if not dist or min(dist) > 1e-6 * max(cell.Lx, cell.Ly):
+                raise GeometryError(f"a boundary curve through ({px:.6g}, {py:.6g}) µm is neither a side nor a fibre")
             fibre_curves[owner[int(np.argmin(dist))][0]].append(c)
     # periodic sides: slave = master translated by the cell size
     for (slave, master, tx, ty, axis) in ((EAST, WEST, cell.Lx, 0.0, 1), (NORTH, SOUTH, 0.0, cell.Ly, 0)):

@@ -79,3 +79,12 @@ def test_two_fibre_example_same_numbers_on_two_ranks(tmp_path, mpiexec):
             np.testing.assert_allclose(getattr(r2[name], k), getattr(r1[name], k), rtol=1e-9, err_msg=f"{name}.{k}")
         # the lift is the mesh-asymmetry residual (1e-6 of the drag): equal to that level
         np.testing.assert_allclose(r2[name].F_y_FM, r1[name].F_y_FM, atol=1e-6 * np.abs(r1[name].F_x_FM).max() + 1e-300)
+
+
+@pytest.mark.mpi
+def test_constraint_machinery_on_two_ranks(mpiexec):
+    """The homogenisation and force-driven-fibre tests, whose assertions are tight
+    closed-form checks, pass unchanged with the mesh split over two ranks."""
+    files = [str(ROOT / "tests" / f) for f in ("test_periodic_homogenisation.py", "test_fibre_flow.py")]
+    p = run_cmd([mpiexec, "-n", "2", sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *files])
+    assert p.stdout.count(" passed") == 2  # one summary line per rank

@@ -30,7 +30,6 @@ def test_two_fibre_cell_matches_fig4():
         (lambda: PeriodicCell(5.7, 10, (Fibre(2.85, 5, 5.7),)), "does not fit|overlap|closer"),
         (lambda: PeriodicCell(10, 10, (Fibre(0.5, 5, 2),), periodic=(False, True)), "crosses the non-periodic"),
         (lambda: PeriodicCell(10, 10, (Fibre(11, 5, 2),)), "outside"),
-        (lambda: PeriodicCell(10, 10, ()), "no fibre"),
         (lambda: PeriodicCell(10, -1, (Fibre(5, 5, 2),)), "Ly must be positive"),
         (lambda: PeriodicCell(10, 10, (Fibre(5, 5, 2),), clearance=0.0), "clearance must be positive"),
         (lambda: Fibre(1, 1, -2), "diameter"),

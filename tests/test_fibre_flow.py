@@ -1,0 +1,42 @@
+"""The fibre-flow solver: prescribed fibre forces (force-driven fibres) and the tangent
+resistance, on the two-fibre cell."""
+
+import numpy as np
+import pytest
+
+from micro.fibre_flow import FibreFlowSolver
+from micro.geometry import two_fibre_cell
+from micro.melt import Cross, Newtonian
+from micro.mesh import MeshSpec, mesh_cell
+
+
+@pytest.fixture(scope="module")
+def cell_mesh():
+    return mesh_cell(two_fibre_cell(), MeshSpec(h_max=0.2, h_min=0.01))
+
+
+def test_linear_force_driven_fibre_matches_the_resistance(cell_mesh):
+    s = FibreFlowSolver(cell_mesh, Newtonian(421.0))
+    R, g0 = s.resistance([(1, 0), (1, 1)])
+    F = np.array([[0.0, 0.0], [0.05, 0.0]])  # push fibre 2 in x; its y held (velocity 0)
+    U, info = s.solve_loads(np.zeros((2, 2)), free=[(1, 0)], F_ext=F)
+    assert U[1, 0] == pytest.approx(0.05 / R[1, 0, 0], rel=1e-9)
+    np.testing.assert_allclose(s.tangent_resistance([(1, 0), (1, 1)]), -R, rtol=1e-8, atol=1e-12)  # dM/dU = −R
+    M = s.forces()["total"]
+    assert M[1, 0] == pytest.approx(-0.05, rel=1e-9)
+    s.destroy()
+
+
+def test_nonlinear_force_driven_fibre_balances(cell_mesh):
+    law = Cross(eta_0=421.0, lam=3.87e-4, m=0.7)
+    s = FibreFlowSolver(cell_mesh, law)
+    F = np.array([[0.0, 0.0], [5.0, 0.0]])  # strong enough to thin the melt in the gap
+    U, info = s.solve_loads(np.zeros((2, 2)), free=[(1, 0)], F_ext=F, rtol=1e-10)
+    M = s.forces()["total"]
+    assert M[1, 0] == pytest.approx(-5.0, rel=1e-9)
+    # shear-thinning: the fibre moves faster than a Newtonian η_0 melt would let it
+    n = FibreFlowSolver(cell_mesh, Newtonian(421.0))
+    R, _ = n.resistance([(1, 0)])
+    assert U[1, 0] > 1.2 * 5.0 / R[1, 0, 0]
+    s.destroy()
+    n.destroy()
