@@ -24,7 +24,7 @@ from ._dolfinx import PETSc
 from .constraints import ConstraintMap
 from .melt import MeltLaw
 from .mesh import CellMesh
-from .stokes import ConvergenceError, MeltForms, SolveInfo, make_ksp
+from .stokes import ConvergenceError, MeltForms, NewtonOps, SolveInfo, make_ksp, newton_iterations
 
 from dolfinx.fem import petsc as fem_petsc  # noqa: E402
 
@@ -199,31 +199,10 @@ class FibreFlowSolver:
         scale = max(scale, r)
         if scale == 0.0 or r <= self.rtol * scale:
             return SolveInfo(0, r / scale if scale else 0.0, True, time.perf_counter() - t0)
-        for k in range(1, self.max_iter + 1):
-            self._factorise(fm.J)
-            self._solve_reduced(case)
-            x_old = self.x.copy()
-            alpha, r_new = 1.0, np.inf
-            for _ in range(12):
-                self._step(alpha)
-                r_new = self._residual()
-                if np.isfinite(r_new) and r_new <= (1.0 - 1e-4 * alpha) * r:
-                    break
-                x_old.copy(self.x)
-                self._sync()
-                alpha *= 0.5
-            else:
-                self._step(alpha)
-                r_new = self._residual()
-            x_old.destroy()
-            if not np.isfinite(r_new):
-                raise ConvergenceError(f"{case}: Newton residual became {r_new} at iteration {k}")
-            r = r_new
-            log.debug("%s: Newton it %d, |r|/|r0| = %.3e, step %.3g", case, k, r / scale, alpha)
-            if r <= self.rtol * scale:
-                return SolveInfo(k, r / scale, True, time.perf_counter() - t0)
-        raise ConvergenceError(
-            f"{case}: Newton did not converge in {self.max_iter} iterations, residual {r / scale:.3e} (relative)")
+        ops = NewtonOps(lambda: self._factorise(fm.J), lambda: self._solve_reduced(case), self._step, self._residual,
+                        self.x, self._sync)
+        k, rel = newton_iterations(ops, r, scale, rtol=self.rtol, max_iter=self.max_iter, case=case)
+        return SolveInfo(k, rel, True, time.perf_counter() - t0)
 
     # ---------------------------------------------------------------------------------
     def forces(self) -> dict:

@@ -153,6 +153,15 @@ class GeneralizedNewtonian(MeltLaw):
         return 4.0 * self.viscosity(2.0 * e)
 
 
+def _check_plateaus(law) -> None:
+    """η_0 > 0, λ > 0 and 0 ≤ η_inf < η_0, shared by the Cross and Carreau–Yasuda laws."""
+    check_positive("eta_0", law.eta_0)
+    check_positive("lam", law.lam)
+    check_positive("eta_inf", law.eta_inf, allow_zero=True)
+    if law.eta_inf >= law.eta_0:
+        raise ValueError(f"eta_inf must be below eta_0 = {law.eta_0!r}, got {law.eta_inf!r}")
+
+
 @dataclass(frozen=True)
 class Cross(GeneralizedNewtonian):
     """Cross law  η(γ̇) = η_inf + (η_0 − η_inf) / (1 + (λ γ̇)^m).
@@ -171,14 +180,10 @@ class Cross(GeneralizedNewtonian):
     kind: str = field(default="cross", init=False, repr=False)
 
     def __post_init__(self):
-        check_positive("eta_0", self.eta_0)
-        check_positive("lam", self.lam)
+        _check_plateaus(self)
         check_positive("m", self.m)
         if self.m > 1.0:
             raise ValueError(f"m must be in (0, 1], got {self.m!r}")
-        check_positive("eta_inf", self.eta_inf, allow_zero=True)
-        if self.eta_inf >= self.eta_0:
-            raise ValueError(f"eta_inf must be below eta_0 = {self.eta_0!r}, got {self.eta_inf!r}")
 
     @property
     def eta0(self) -> float:
@@ -212,15 +217,11 @@ class CarreauYasuda(GeneralizedNewtonian):
     kind: str = field(default="carreau-yasuda", init=False, repr=False)
 
     def __post_init__(self):
-        check_positive("eta_0", self.eta_0)
-        check_positive("lam", self.lam)
+        _check_plateaus(self)
         check_positive("a", self.a)
         check_positive("n", self.n)
         if self.n > 1.0:
             raise ValueError(f"n must be in (0, 1], got {self.n!r}")
-        check_positive("eta_inf", self.eta_inf, allow_zero=True)
-        if self.eta_inf >= self.eta_0:
-            raise ValueError(f"eta_inf must be below eta_0 = {self.eta_0!r}, got {self.eta_inf!r}")
 
     @property
     def eta0(self) -> float:
