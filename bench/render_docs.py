@@ -129,6 +129,11 @@ def two_fibre() -> str:
         L += ["", f"Resistance of fibre 2 at alignment (PRF, viscous; µN per µm per µm/s): sliding R_xx = {rs['R_xx']:.4g}, "
               f"squeeze R_yy = {rs['R_yy']:.4g} (R_yy/R_xx = {rs['R_yy_over_R_xx']:.0f}), coupling R_yx = {rs['R_yx']:.1e} "
               "(zero by symmetry; what is left is the mesh's asymmetry)."]
+        if "step1" in paper:
+            s7, s13 = paper["step1"]["7"], paper["step1"]["13"]
+            L += ["", f"Step 1 (viscous squeeze of fibre 2 from a gap of 2 d_cl to d_cl under F_N, at the start position): "
+                  f"t₁ = {s13['t1_s']:.3g} s ({s7['t1_s']:.4g} s with 7 gaps, {s13['t1_s']:.4g} s with 13), "
+                  f"{s13['t1_over_lambda_max']:.0f} times the melt's longest relaxation time."]
         sv = paper["spring_vs_friction_max_rel"]
         L += ["", f"Spring instead of friction (Fig. 7b): largest |ΔF_x|/F_x over all rates "
               f"{sv['quasi-steady']:.1e} (quasi-steady), {sv['transient']:.1e} (transient).", "",

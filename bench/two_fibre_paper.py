@@ -70,7 +70,17 @@ for off in (0.1, 0.25, 0.5, 1.0):
     say(f"start_offset {off:4.2f} um: F_x transient/quasi-steady at 100 1/s {sens[-1]['ratio_at_100']:.4f}, "
         f"at 1000 1/s {sens[-1]['ratio_at_1000']:.4f}")
 
+m = TwoFibreModel(TwoFibreSetup(), law="maxwell")
+step1 = {n: m.step1_approach(n_points=n) for n in (7, 13)}
+m.close()
+for n, s1 in step1.items():
+    say(f"step 1 (squeeze from 2 d_cl to d_cl under F_N, {n} gaps): t1 = {s1['t1_s']:.4g} s = "
+        f"{s1['t1_over_lambda_max']:.1f} x the longest relaxation time")
+
 finish("two_fibre_paper", {
+    "step1": {str(n): {"t1_s": s1["t1_s"], "t1_over_lambda_max": s1["t1_over_lambda_max"],
+                       "gaps_um": s1["gaps_um"].tolist(), "velocity_um_per_s": s1["velocity_um_per_s"].tolist()}
+              for n, s1 in step1.items()},
     "wall_s": time.perf_counter() - t0,
     "peak_rss_mb": comm.allreduce(peak_rss_mb(), op=MPI.SUM),
     "mpi_ranks": comm.size,

@@ -193,7 +193,7 @@ def two_fibre_cell(*, d_f: float = 5.0, d_l: float = 0.7, volume_fraction: float
     if abs(offset_x) >= h:
         raise GeometryError(f"offset_x = {offset_x!r} µm is not on the contact circle (radius {h:g} µm)")
     dy = math.sqrt(h * h - offset_x * offset_x)
-    y1 = 0.5 * (Ly - h)
+    y1 = 0.5 * (Ly - (d_f + d_cl))  # where the aligned pair in contact is centred
     x1 = 0.5 * Lx
     x2 = (x1 + offset_x) % Lx
     return PeriodicCell(Lx, Ly, (Fibre(x1, y1, d_f), Fibre(x2, y1 + dy, d_f)), (True, True), d_cl)

@@ -364,6 +364,53 @@ class TwoFibreModel:
             raise FloatingPointError(f"two-fibre: a non-finite result at rates {rates[~np.isfinite(values).all(1)]}")
         return res
 
+    def step1_approach(self, *, start_gap: float | None = None, n_points: int = 7) -> dict:
+        """Step 1 in time, viscous: fibre 2, held in x at ``start_offset`` left of
+        alignment, is pushed down by F_N from a surface gap ``start_gap`` (default
+        2 d_cl, "just out of contact") to d_cl. At ``n_points`` gaps (log-spaced) a mesh of
+        that configuration gives the approach velocity that balances F_N (a force-driven
+        fibre, η_0 for a Maxwell melt); the approach time is t₁ = ∫ dy/|V|.
+
+        Returns gaps (µm), velocities (µm/s), t1 (s) and t1 over the melt's longest
+        relaxation time (the transient analysis assumes step 1 has relaxed: t1 ≫ λ_max).
+        """
+        from ._dolfinx import MPI
+        from .calibration import peek_380C
+        from .fibre_flow import FibreFlowSolver
+        from .geometry import two_fibre_cell
+        from .melt import MultiModeMaxwell, Newtonian
+        from .mesh import mesh_cell
+
+        st = self.setup
+        if not st.polymer or st.F_N <= 0:
+            raise ValueError("step 1 needs the polymer and a positive F_N")
+        start_gap = 2.0 * st.d_cl if start_gap is None else float(start_gap)
+        if not start_gap > st.d_cl:
+            raise ValueError(f"start_gap must exceed d_cl = {st.d_cl:g} µm, got {start_gap!r}")
+        comm = self.comm or MPI.COMM_WORLD
+        law = self.law or peek_380C("maxwell")
+        law = Newtonian(law.eta0) if isinstance(law, MultiModeMaxwell) else law
+        gaps = np.geomspace(st.d_cl, start_gap, int(n_points))
+        x0 = -st.start_offset
+        y, V = np.empty_like(gaps), np.empty_like(gaps)
+        for i, g in enumerate(gaps):
+            cell = two_fibre_cell(d_f=st.d_f, d_l=st.d_l, volume_fraction=st.volume_fraction, d_cl=st.d_cl,
+                                  gap=float(g), offset_x=x0)
+            spec = self.mesh_spec if self.mesh_spec.h_min <= 2 * g else self.mesh_spec
+            s = FibreFlowSolver(mesh_cell(cell, spec, comm=comm), law, **self.solver_options)
+            U, _ = s.solve_loads(np.zeros((2, 2)), free=[(1, 1)], F_ext=[[0.0, 0.0], [0.0, -st.F_N]],
+                                 case=f"two-fibre step 1 at gap {g:.4g} µm")
+            s.destroy()
+            y[i] = math.sqrt((st.d_f + g) ** 2 - x0 ** 2)
+            V[i] = U[1, 1]
+        if np.any(V >= 0):
+            raise RuntimeError("step 1: fibre 2 does not approach fibre 1 under F_N")
+        # t1 = ∫ dy / |V| along the approach, trapezoid in y (1/|V| is smooth in y)
+        t1 = float(np.trapezoid(1.0 / np.abs(V), y))
+        lam_max = max(self.law.lam) if isinstance(self.law, MultiModeMaxwell) else 0.0
+        return {"gaps_um": gaps, "centre_height_um": y, "velocity_um_per_s": V, "t1_s": t1,
+                "t1_over_lambda_max": t1 / lam_max if lam_max else float("inf")}
+
     def close(self) -> None:
         if self._solver is not None:
             self._solver.destroy()

@@ -167,3 +167,14 @@ def test_transient_spring_matches_friction(transient):
     a = transient.run([0.01, 4.0, 1000.0], show_progress=False)
     b = transient.run([0.01, 4.0, 1000.0], friction="spring", show_progress=False)
     np.testing.assert_allclose(b.F_x, a.F_x, rtol=0.02)
+
+
+def test_step1_squeeze_is_slow_against_the_melt_memory():
+    from micro.mesh import MeshSpec
+
+    m = TwoFibreModel(TwoFibreSetup(), mesh=MeshSpec(h_max=0.2, h_min=0.01))
+    s1 = m.step1_approach(n_points=4)
+    assert np.all(np.diff(np.abs(s1["velocity_um_per_s"])) > 0)  # the narrower the gap, the slower
+    assert s1["t1_over_lambda_max"] > 10
+    with pytest.raises(ValueError, match="start_gap"):
+        m.step1_approach(start_gap=0.005)
