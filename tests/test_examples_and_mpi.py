@@ -71,7 +71,8 @@ def test_two_fibre_example_same_numbers_on_two_ranks(tmp_path, mpiexec):
     assert (tmp_path / "n1" / "two_fibre.png").stat().st_size > 20_000
     assert "Cross" in p.stdout
     r1, r2 = _load_two_fibre(tmp_path / "n1"), _load_two_fibre(tmp_path / "n2")
-    assert set(r1) == set(r2) == {"two_fibre_friction", "two_fibre_spring", "two_fibre_no_polymer", "two_fibre_Cross_melt"}
+    assert set(r1) == set(r2) == {"two_fibre_friction", "two_fibre_spring", "two_fibre_transient", "two_fibre_no_polymer",
+                                  "two_fibre_Cross_melt"}
     for name in r1:
         if name != "two_fibre_no_polymer":  # no FE without polymer
             assert r2[name].provenance["mpi_ranks"] == 2

@@ -178,3 +178,17 @@ def test_step1_squeeze_is_slow_against_the_melt_memory():
     assert s1["t1_over_lambda_max"] > 10
     with pytest.raises(ValueError, match="start_gap"):
         m.step1_approach(start_gap=0.005)
+
+
+def test_no_polymer_run_needs_no_fe_stack():
+    """Leave out what the run does not need: without polymer, no mesh and no DOLFINx."""
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom micro.two_fibre import TwoFibreModel, TwoFibreSetup\n"
+            "r = TwoFibreModel(TwoFibreSetup(polymer=False)).run([0.1, 1.0], show_progress=False)\n"
+            "assert 'dolfinx' not in sys.modules and 'gmsh' not in sys.modules, sorted(sys.modules)\n"
+            "print(r.F_x.tolist())\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert "0.01" in p.stdout
