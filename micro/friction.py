@@ -5,6 +5,8 @@
 * :class:`ThresholdSpring`: the paper's non-linear "SPRING1" stand-in for friction: the
   force rises linearly over a travel δ_s (0.1 µm in the paper) and then stays at F_s.
   Its rigid-plastic limit (δ_s → 0) is a stick/slip threshold.
+* :func:`solve_threshold_springs`: the exact stick/slip state of many fibres held by
+  rigid-plastic threshold springs in a linear melt (the RVE's friction problem).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Coulomb", "ThresholdSpring"]
+__all__ = ["Coulomb", "ThresholdSpring", "SpringSolution", "solve_threshold_springs"]
 
 
 def _nonneg(name, v):
@@ -65,3 +67,87 @@ class ThresholdSpring:
     def is_sliding(self, u) -> np.ndarray:
         """True where the travel has reached the plateau (|u| ≥ δ_s)."""
         return np.abs(np.asarray(u, dtype=float)) >= self.travel
+
+
+@dataclass(frozen=True)
+class SpringSolution:
+    """Stick/slip state of fibres held by rigid-plastic threshold springs.
+
+    Attributes:
+        U: velocities of the free fibre unknowns (µm/s).
+        spring_force: the force each spring exerts on its fibre (µN per µm), in
+            [−F_s, F_s]; opposite to the motion where the fibre slides.
+        sliding: True where the spring force has reached ±F_s (the paper's "fibres that
+            move" for the x-springs).
+        status: the solver's status message.
+    """
+
+    U: np.ndarray
+    spring_force: np.ndarray
+    sliding: np.ndarray
+    status: str
+
+
+def solve_threshold_springs(R, b, F_s, *, rtol: float = 1e-10) -> SpringSolution:
+    """Velocities of fibres held by rigid-plastic threshold springs in a linear melt.
+
+    The melt force on the free fibre unknowns is −(R U + b) (R symmetric positive
+    definite: the resistance matrix, µN per µm per µm/s; b the force offset of the
+    prescribed motions, µN per µm). Each unknown has a spring that resists with any
+    force up to F_s while stuck and exactly F_s against the motion once sliding.
+    Equilibrium, 0 ∈ R U + b + F_s ∂|U|, is the optimality condition of
+
+        min_U ½ UᵀRU + bᵀU + Σ F_s,i |U_i|,
+
+    whose dual is a box-constrained least-squares problem in the spring forces z:
+    min ½ (b + z)ᵀR⁻¹(b + z), |z_i| ≤ F_s,i. That is solved exactly (finite active
+    set, SciPy's BVLS), and U = −R⁻¹(b + z). No spring stiffness to tune, no chatter:
+    every unknown is either stuck (|z| < F_s, U = 0) or sliding (|z| = F_s).
+
+    Args:
+        R: (n, n) resistance, symmetric positive definite.
+        b: (n,) force offset.
+        F_s: threshold per unknown (scalar or (n,)), ≥ 0; 0 means no spring.
+
+    Raises:
+        ValueError: R not symmetric positive definite, a negative threshold, or
+            shapes that do not match.
+    """
+    from scipy.linalg import cho_factor, cho_solve, solve_triangular
+    from scipy.optimize import lsq_linear
+
+    R = np.asarray(R, dtype=float)
+    b = np.asarray(b, dtype=float).ravel()
+    n = b.size
+    if R.shape != (n, n):
+        raise ValueError(f"R has shape {R.shape}, b has {n} entries")
+    Fs = np.broadcast_to(np.asarray(F_s, dtype=float), (n,)).copy()
+    if np.any(~np.isfinite(Fs)) or np.any(Fs < 0):
+        raise ValueError(f"spring thresholds F_s must be finite and ≥ 0, got {Fs[(~np.isfinite(Fs)) | (Fs < 0)][0]!r}")
+    if not np.all(np.isfinite(R)) or not np.all(np.isfinite(b)):
+        raise ValueError("R and b must be finite")
+    if n == 0:
+        return SpringSolution(np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool), "no unknowns")
+    if not np.allclose(R, R.T, rtol=1e-8, atol=1e-12 * np.abs(R).max()):
+        raise ValueError("the resistance matrix R is not symmetric")
+    Rs = 0.5 * (R + R.T)
+    try:
+        c, low = cho_factor(Rs, lower=True)
+    except np.linalg.LinAlgError:
+        raise ValueError("the resistance matrix R is not positive definite") from None
+    L = np.tril(c) if low else np.triu(c).T
+    Linv = solve_triangular(L, np.eye(n), lower=True)  # ‖L⁻¹(z + b)‖² = (z + b)ᵀR⁻¹(z + b)
+    res = lsq_linear(Linv, -Linv @ b, bounds=(-Fs, Fs + 1e-300), method="bvls", tol=1e-14, lsmr_tol=None)
+    z = np.clip(res.x, -Fs, Fs)
+    U = -cho_solve((c, low), b + z)
+    scale = max(np.abs(b).max(), Fs.max(), 1e-300)
+    sliding = np.abs(np.abs(z) - Fs) <= rtol * scale
+    stuck = ~sliding
+    U[stuck] = 0.0  # exactly: a stuck fibre does not move
+    # re-solve the sliding unknowns with the stuck ones at rest, signs fixed
+    if sliding.any():
+        s = np.nonzero(sliding)[0]
+        U_s = np.linalg.solve(Rs[np.ix_(s, s)], -(b[s] + z[s]))
+        U[s] = U_s
+    spring = -z  # force of the spring on the fibre: opposite to the balance force z
+    return SpringSolution(U, spring, sliding, str(res.message))

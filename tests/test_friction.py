@@ -1,0 +1,89 @@
+"""Friction laws and the exact stick/slip problem of threshold springs."""
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from micro.friction import Coulomb, ThresholdSpring, solve_threshold_springs
+
+
+def _random_spd(n, rng, cond=1e3):
+    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    ev = np.geomspace(1.0, cond, n)
+    return (Q * ev) @ Q.T
+
+
+def _objective(R, b, Fs):
+    return lambda U: 0.5 * U @ R @ U + b @ U + np.sum(Fs * np.abs(U))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_threshold_springs_satisfy_the_kkt_conditions_exactly(seed):
+    rng = np.random.default_rng(seed)
+    n = 12
+    R = _random_spd(n, rng)
+    b = rng.normal(scale=5.0, size=n)
+    Fs = rng.uniform(0.5, 5.0, size=n)
+    sol = solve_threshold_springs(R, b, Fs)
+    U, S = sol.U, sol.spring_force
+    # equilibrium: melt force −(RU + b) + spring force = 0
+    np.testing.assert_allclose(-(R @ U + b) + S, 0.0, atol=1e-9 * np.abs(b).max())
+    assert np.all(np.abs(S) <= Fs * (1 + 1e-12))
+    stuck = ~sol.sliding
+    np.testing.assert_array_equal(U[stuck], 0.0)  # a stuck fibre does not move, exactly
+    moving = np.abs(U) > 0
+    np.testing.assert_allclose(np.abs(S[moving]), Fs[moving], rtol=1e-10)  # D = F_s on a moving fibre
+    assert np.all(np.sign(S[moving]) == -np.sign(U[moving]))  # the spring opposes the motion
+    # and it is the minimum of the convex objective
+    f = _objective(R, b, Fs)
+    for _ in range(20):
+        assert f(U) <= f(U + 1e-3 * rng.normal(size=n)) + 1e-12
+
+
+def test_matches_an_independent_optimiser():
+    rng = np.random.default_rng(42)
+    n = 8
+    R, b, Fs = _random_spd(n, rng, cond=50), rng.normal(scale=3.0, size=n), np.full(n, 1.5)
+    sol = solve_threshold_springs(R, b, Fs)
+    # split U = p − m, p, m ≥ 0: a smooth bound-constrained problem
+    def fun(x):
+        p, m = x[:n], x[n:]
+        U = p - m
+        g = R @ U + b
+        return 0.5 * U @ R @ U + b @ U + Fs @ (p + m), np.concatenate([g + Fs, -g + Fs])
+    r = minimize(fun, np.zeros(2 * n), jac=True, method="L-BFGS-B", bounds=[(0, None)] * (2 * n),
+                 options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 10000})
+    np.testing.assert_allclose(sol.U, r.x[:n] - r.x[n:], atol=1e-5)
+
+
+def test_limits():
+    rng = np.random.default_rng(1)
+    R, b = _random_spd(5, rng), rng.normal(size=5)
+    free = solve_threshold_springs(R, b, 0.0)  # no friction: the melt alone
+    np.testing.assert_allclose(free.U, -np.linalg.solve(R, b), rtol=1e-10)
+    stuck = solve_threshold_springs(R, b, 1e6)  # so large that nothing moves
+    np.testing.assert_array_equal(stuck.U, 0.0)
+    assert not stuck.sliding.any()
+    np.testing.assert_allclose(stuck.spring_force, b, rtol=1e-12)
+
+
+@pytest.mark.parametrize("R, b, Fs, match", [
+    (np.array([[1.0, 2.0], [0.0, 1.0]]), [0.0, 0.0], 1.0, "symmetric"),
+    (np.array([[1.0, 0.0], [0.0, -1.0]]), [0.0, 0.0], 1.0, "positive definite"),
+    (np.eye(2), [0.0, 0.0], -1.0, "F_s"),
+    (np.eye(3), [0.0, 0.0], 1.0, "shape"),
+])
+def test_bad_input(R, b, Fs, match):
+    with pytest.raises(ValueError, match=match):
+        solve_threshold_springs(R, b, Fs)
+
+
+def test_laws():
+    assert Coulomb(0.05).sliding_force(0.2) == pytest.approx(0.01)
+    assert Coulomb(0.05).sliding_force(-1.0) == 0.0  # no tension in a contact
+    sp = ThresholdSpring(0.01, 0.1)
+    np.testing.assert_allclose(sp.force([0.0, 0.05, 0.1, 5.0, -5.0]), [0, 0.005, 0.01, 0.01, -0.01])
+    with pytest.raises(ValueError, match="mu_f"):
+        Coulomb(-0.1)
+    with pytest.raises(ValueError, match="travel"):
+        ThresholdSpring(0.01, 0.0)
