@@ -11,7 +11,9 @@ Taylor–Hood dof vector:
   row points at the partner's column. Velocity and pressure are both periodic.
 * ``E_kd`` is the lift of fibre k moving rigidly with unit velocity in direction d
   (d = 0: x, 1: y): 1 at every velocity dof of component d on the fibre's surface,
-  periodic copies included. Fibres translate and do not rotate, as in the paper.
+  periodic copies included; ``E_k2`` is its rotation at unit rate (1/s) about its
+  centre, (−(y − y_c), x − x_c) at its surface dofs. In the paper fibres translate and
+  do not rotate (rotation rate held at zero); a torque-free fibre leaves it free.
 * ``J_ab`` is the lift of a macroscopic velocity gradient Ḡ (∂u_a/∂x_b, 1/s): the
   velocity is Ḡ·x plus a periodic fluctuation, so a dof on the East (North) side is its
   West (South) partner plus Ḡ·(L_x, 0) (Ḡ·(0, L_y)). J_ab holds that jump, L_b at the
@@ -236,6 +238,27 @@ class ConstraintMap:
                 n_dofs = comm.allreduce(int(sel.sum()), op=MPI.SUM)
                 if n_dofs == 0:
                     raise RuntimeError(f"fibre {k} has no velocity dofs on its surface")
+            # rotation about the centre of the image each surface dof belongs to
+            f = cell.fibres[k]
+            on = (tgt_kind[:n_owned] == _FIBRE) & (tgt_fib[:n_owned] == k) & (comp[:n_owned] < 2)
+            idx = np.nonzero(on)[0]
+            p = coords[idx]
+            best = np.full(idx.size, np.inf)
+            cen = np.zeros((idx.size, 2))
+            for (sx, sy) in cell.shifts():
+                cxy = np.array([f.x + sx, f.y + sy])
+                err = np.abs(np.hypot(p[:, 0] - cxy[0], p[:, 1] - cxy[1]) - f.r)
+                take = err < best
+                best[take], cen[take] = err[take], cxy
+            rel = p - cen
+            v = dolfinx.fem.petsc.create_vector(W)
+            with v.localForm() as lf:
+                lf.set(0.0)
+            ux = comp[idx] == 0
+            v.array[idx[ux]] = -rel[ux, 1]
+            v.array[idx[~ux]] = rel[~ux, 0]
+            v.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+            self.E[(k, 2)] = v
         # macroscopic-gradient lifts (the control nodes): the jump across periodic sides
         shift = coords - canon
         self.J = {}
@@ -260,24 +283,11 @@ class ConstraintMap:
     def create_reduced_vector(self) -> PETSc.Vec:
         return self.P.createVecRight()
 
-    def lift(self, x_m: PETSc.Vec | None, U: np.ndarray, out: PETSc.Vec) -> PETSc.Vec:
-        """out = P x_m + Σ U_kd E_kd + x_D (owned entries; ghosts are not updated)."""
-        if x_m is None:
-            with out.localForm() as lf:
-                lf.set(0.0)
-        else:
-            self.P.mult(x_m, out)
-        U = np.asarray(U, dtype=float).reshape(self.n_fibres, 2)
-        for (k, d), e in self.E.items():
-            if U[k, d] != 0.0:
-                out.axpy(U[k, d], e)
-        out.axpy(1.0, self.x_D)
-        return out
-
     def fibre_forces(self, F: PETSc.Vec) -> np.ndarray:
-        """E_kdᵀ F for every fibre: the force each fibre exerts on the melt (n_fibres × 2),
-        in the residual's units."""
-        out = np.empty((self.n_fibres, 2))
+        """E_kdᵀ F for every fibre: the force (d = 0, 1) and torque (d = 2) each fibre
+        exerts on the melt (n_fibres × 3), in the residual's units (× length for the
+        torque)."""
+        out = np.empty((self.n_fibres, 3))
         for (k, d), e in self.E.items():
             out[k, d] = e.dot(F)
         return out

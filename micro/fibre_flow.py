@@ -1,9 +1,11 @@
 """Melt flow round rigid fibres in a periodic cell, with the force on every fibre.
 
 The solver works on the reduced unknowns of :class:`~micro.constraints.ConstraintMap`:
-the fibre velocities U (n_fibres × 2, µm/s) are given, the melt is solved, and the
-force the melt exerts on each fibre comes out as the consistent reaction
-−E_kdᵀ F(x). For a linear law (Newtonian, or a Maxwell law at a fixed time step) that
+the fibre velocities U are given, the melt is solved, and the force the melt exerts on
+each fibre comes out as the consistent reaction −E_kdᵀ F(x). A fibre's velocity is
+(U_x, U_y) in µm/s, with an optional third entry, its rotation rate ω in 1/s (zero when
+only two are given: rotation prevented, as in the paper). Forces come out as
+(F_x, F_y, T): µN per µm, and the torque T in µN·µm per µm. For a linear law (Newtonian, or a Maxwell law at a fixed time step) that
 force is affine in U, and :meth:`FibreFlowSolver.resistance` returns the resistance
 matrix R and offset g₀ (melt force on the fibres = −(R U + g₀)) from one
 factorisation and one back-solve per fibre unknown, after which any number of rates,
@@ -68,7 +70,7 @@ class FibreFlowSolver:
         self._full = self._F.duplicate()
         self._ksp = make_ksp(self.comm, f"fibreflow{_count}_")
         self._key = None
-        self.U = np.zeros((self.n_fibres, 2))
+        self.U = np.zeros((self.n_fibres, 3))
         self.G = np.zeros((2, 2))
         if self.forms.modes:
             self.forms.set_relaxed()
@@ -120,7 +122,7 @@ class FibreFlowSolver:
     def _impose(self, U, G) -> None:
         """Set the fibre velocities U and the macroscopic gradient G in the state, keep
         the melt part (the fibre and jump rows hold them exactly: add the change)."""
-        U = np.asarray(U, dtype=float).reshape(self.n_fibres, 2)
+        U = self._generalised(U)
         G = np.zeros((2, 2)) if G is None else np.asarray(G, dtype=float).reshape(2, 2)
         for (a, b), val in np.ndenumerate(G):
             if val != 0.0 and (a, b) not in self.cmap.J:
@@ -137,10 +139,22 @@ class FibreFlowSolver:
         self.U, self.G = U.copy(), G.copy()
         self._sync()
 
+    def _generalised(self, U) -> np.ndarray:
+        """Fibre velocities as (n_fibres, 3): (U_x, U_y, ω); a (n, 2) input means ω = 0."""
+        U = np.asarray(U, dtype=float)
+        if U.size == 2 * self.n_fibres:
+            U = np.column_stack([U.reshape(self.n_fibres, 2), np.zeros(self.n_fibres)])
+        elif U.size == 3 * self.n_fibres:
+            U = U.reshape(self.n_fibres, 3)
+        else:
+            raise ValueError(f"fibre velocities must have shape ({self.n_fibres}, 2) or ({self.n_fibres}, 3), "
+                             f"got {U.shape}")
+        return U
+
     def reset(self) -> None:
         """Melt at rest, fibres at rest, no stress history."""
         self.forms.reset()
-        self.U = np.zeros((self.n_fibres, 2))
+        self.U = np.zeros((self.n_fibres, 3))
         self.G = np.zeros((2, 2))
         self._key = None
 
@@ -154,7 +168,7 @@ class FibreFlowSolver:
         Generalized Newtonian laws: Newton with a backtracking line search from the
         Newtonian predictor.
         """
-        U = np.asarray(U, dtype=float).reshape(self.n_fibres, 2)
+        U = self._generalised(U)
         if not np.all(np.isfinite(U)):
             raise ValueError(f"{case}: fibre velocities must be finite, got {U.tolist()}")
         if G is not None and not np.all(np.isfinite(G)):
@@ -206,9 +220,10 @@ class FibreFlowSolver:
 
     # ---------------------------------------------------------------------------------
     def forces(self) -> dict:
-        """Forces of the melt on every fibre at the current state, µN per µm
-        (n_fibres × 2 arrays): 'total', and its split into 'pressure' (−∫ p n ds: the
-        pressure drag) and 'viscous' (the deviatoric traction: the skin-friction drag)."""
+        """Forces of the melt on every fibre at the current state: (n_fibres × 3)
+        arrays of (F_x, F_y) in µN per µm and the torque in µN·µm per µm; 'total', and its
+        split into 'pressure' (−∫ p n ds: the pressure drag) and 'viscous' (the
+        deviatoric traction: the skin-friction drag)."""
         out = {}
         for name, form in (("total", self.forms.F), ("pressure", self.forms.F_press), ("viscous", self.forms.F_visc)):
             self._residual(form)
@@ -231,23 +246,23 @@ class FibreFlowSolver:
             U_base: velocities of the fibre unknowns not in ``active`` (default zero).
 
         Returns:
-            (R, g0): R of shape (n_fibres, 2, n_a) in µN per µm per (µm/s) and g0 of
-            shape (n_fibres, 2) in µN per µm: the response of every fibre, not only the
-            active ones. Costs one factorisation (reused if unchanged) and n_a + 1 solves.
+            (R, g0): R of shape (n_fibres, 3, n_a) (per µm/s, or per 1/s for a rotation
+            unknown) and g0 of shape (n_fibres, 3): the response (forces and torque) of
+            every fibre, not only the active ones. Costs one factorisation (reused if unchanged) and n_a + 1 solves.
         """
         if not self.forms.linear:
             raise TypeError("resistance() needs a linear law (Newtonian or Maxwell); use solve() and forces()")
         active = [tuple(a) for a in active]
-        base = np.zeros((self.n_fibres, 2)) if U_base is None else np.asarray(U_base, float).reshape(self.n_fibres, 2).copy()
+        base = np.zeros((self.n_fibres, 3)) if U_base is None else self._generalised(U_base).copy()
         for (k, d) in active:
             base[k, d] = 0.0
         self.solve(base, case="resistance: base state")
         g0 = -self.forces()["total"]
-        R = np.empty((self.n_fibres, 2, len(active)))
+        R = np.empty((self.n_fibres, 3, len(active)))
         for j, (k, d) in enumerate(active):
             U = base.copy()
             U[k, d] = 1.0
-            self.solve(U, case=f"resistance: fibre {k} {'xy'[d]}")
+            self.solve(U, case=f"resistance: fibre {k} {'xyω'[d]}")
             R[:, :, j] = -self.forces()["total"] - g0
         self.solve(base, case="resistance: base state")
         return R, g0
@@ -255,18 +270,18 @@ class FibreFlowSolver:
     def tangent_resistance(self, active) -> np.ndarray:
         """dM/dU at the current state: how the melt force on every fibre (n_fibres × 2)
         changes with the velocity of each fibre unknown in ``active``; shape
-        (n_fibres, 2, n_a), µN per µm per (µm/s). Uses the last factorised Jacobian
+        (n_fibres, 3, n_a) (forces and torque per unit velocity or rotation rate). Uses the last factorised Jacobian
         (exact for a linear law; the last Newton iterate's for a non-linear one)."""
         if self._Ar is None:
             raise RuntimeError("tangent_resistance() needs a solve first")
         A, P = self._A, self.cmap.P
         y = self._full.duplicate()
         w = self._full.duplicate()
-        out = np.empty((self.n_fibres, 2, len(active)))
+        out = np.empty((self.n_fibres, 3, len(active)))
         for j, (k, d) in enumerate(active):
             A.mult(self.cmap.E[(k, d)], y)
             P.multTranspose(y, self._r)
-            self._solve_reduced(f"tangent resistance, fibre {k} {'xy'[d]}")
+            self._solve_reduced(f"tangent resistance, fibre {k} {'xyω'[d]}")
             P.mult(self._dxm, w)
             w.aypx(-1.0, self.cmap.E[(k, d)])  # w = E_j − P z
             A.mult(w, y)
@@ -279,7 +294,8 @@ class FibreFlowSolver:
                     case: str = "fibre loads") -> tuple[np.ndarray, SolveInfo]:
         """Fibres with prescribed forces: the velocity of every unknown (k, d) in
         ``free`` is found so that the melt force balances the external force
-        ``F_ext[k, d]`` (µN per µm); the others keep their velocity in ``U`` (µm/s).
+        ``F_ext[k, d]`` (µN per µm; d = 2: an external torque, e.g. 0 for a torque-free
+        fibre); the others keep their velocity in ``U`` (µm/s, 1/s).
 
         Newton on the free velocities with the tangent resistance: one iteration for a
         linear law. Returns the velocities (n_fibres × 2) and the last melt solve's info.
@@ -287,18 +303,20 @@ class FibreFlowSolver:
         Raises:
             ConvergenceError: the force balance did not converge (names the residual).
         """
-        U = np.array(U, dtype=float).reshape(self.n_fibres, 2)
-        F_ext = np.asarray(F_ext, dtype=float).reshape(self.n_fibres, 2)
+        U = self._generalised(U).copy()
+        F_ext = self._generalised(F_ext)
         free = [tuple(a) for a in free]
         if not free:
             return U, self.solve(U, case=case, G=G)
         ks, ds = [k for k, _ in free], [d for _, d in free]
-        scale = max(np.abs(F_ext[ks, ds]).max(), 1e-300)
+        scale = np.abs(F_ext[ks, ds]).max()
         for it in range(1, max_iter + 1):
             info = self.solve(U, case=f"{case}, iteration {it}", G=G)
             M = self.forces()["total"]
             r = M[ks, ds] + F_ext[ks, ds]
-            if np.abs(r).max() <= rtol * max(scale, np.abs(M[ks, ds]).max()):
+            if it == 1:  # measure against the load and the first unbalanced force
+                scale = max(scale, np.abs(r).max(), np.abs(M[ks, ds]).max())
+            if np.abs(r).max() <= rtol * scale or scale == 0.0:
                 return U, info
             Rt = self.tangent_resistance(free)[ks, ds, :]
             U[ks, ds] -= np.linalg.solve(Rt, r)

@@ -299,7 +299,7 @@ class TwoFibreModel:
             uy = 0.0
             if M[1, 1] > st.F_N:
                 M, uy = _lift_off(solver, st, v, M, case)
-        self._melt[rate] = (np.array(M), float(uy))
+        self._melt[rate] = (np.array(M)[:, :2], float(uy))  # forces only: fibre rotation is prevented
         return self._melt[rate]
 
     def _transient_forces(self, solver, rate, v):

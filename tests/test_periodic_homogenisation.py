@@ -40,7 +40,10 @@ def test_dilute_non_rotating_disk():
     S, phi = s.macro_stress(), c.volume_fraction
     assert (S[0, 1] - 1.0) / phi == pytest.approx(3.0, rel=0.01)
     assert (S[1, 0] - 1.0) / phi == pytest.approx(1.0, rel=0.03)
-    np.testing.assert_allclose(s.forces()["total"], 0.0, atol=1e-12)  # no net force without a pressure gradient
+    F = s.forces()["total"]
+    np.testing.assert_allclose(F[:, :2], 0.0, atol=1e-12)  # no net force without a pressure gradient
+    # the torque that holds it: −4πηa²·γ̇/2 (isolated disk), in µN·µm per µm (η = 1 Pa·s, a = 0.05 µm)
+    assert F[0, 2] == pytest.approx(-2 * np.pi * 0.05**2 * 1e-6, rel=0.03)
     s.destroy()
 
 
@@ -49,4 +52,19 @@ def test_gradient_needs_a_periodic_side():
     s = FibreFlowSolver(mesh_cell(c, MeshSpec(h_max=0.25, h_min=0.25)), Newtonian(1.0))
     with pytest.raises(ValueError, match="periodic in y"):
         s.solve(np.zeros((0, 2)), G=[[0.0, 1.0], [0.0, 0.0]])
+    s.destroy()
+
+
+def test_dilute_torque_free_disk_spins_with_the_vorticity():
+    """A free disk in simple shear turns at ω = −γ̇/2 (Jeffery) and adds only its
+    stresslet: Σ symmetric, (Σ_xy − η)/(ηφ) → 2, the 2D Einstein coefficient."""
+    c = PeriodicCell(1.0, 1.0, (Fibre(0.5, 0.5, 0.1),))
+    s = FibreFlowSolver(mesh_cell(c, MeshSpec(h_max=0.02, h_min=0.005)), Newtonian(1.0))
+    G = [[0.0, 1.0], [0.0, 0.0]]
+    U, _ = s.solve_loads(np.zeros((1, 3)), free=[(0, 2)], F_ext=np.zeros((1, 3)), G=G)
+    assert U[0, 2] == pytest.approx(-0.5, rel=0.01)
+    assert abs(s.forces()["total"][0, 2]) < 1e-10
+    S, phi = s.macro_stress(), c.volume_fraction
+    assert S[0, 1] == pytest.approx(S[1, 0], rel=1e-6)
+    assert (S[0, 1] - 1.0) / phi == pytest.approx(2.0, rel=0.02)
     s.destroy()
