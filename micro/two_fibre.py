@@ -396,8 +396,7 @@ class TwoFibreModel:
         for i, g in enumerate(gaps):
             cell = two_fibre_cell(d_f=st.d_f, d_l=st.d_l, volume_fraction=st.volume_fraction, d_cl=st.d_cl,
                                   gap=float(g), offset_x=x0)
-            spec = self.mesh_spec if self.mesh_spec.h_min <= 2 * g else self.mesh_spec
-            s = FibreFlowSolver(mesh_cell(cell, spec, comm=comm), law, **self.solver_options)
+            s = FibreFlowSolver(mesh_cell(cell, self.mesh_spec, comm=comm), law, **self.solver_options)
             U, _ = s.solve_loads(np.zeros((2, 2)), free=[(1, 1)], F_ext=[[0.0, 0.0], [0.0, -st.F_N]],
                                  case=f"two-fibre step 1 at gap {g:.4g} µm")
             s.destroy()
