@@ -1,0 +1,239 @@
+"""Random fibre packings for the RVE (µm), in the manner of the nearest-neighbour
+algorithm (NNA) of Vaughan & McCarthy (2010), and packings a user brings as CSV.
+
+NNA, as implemented here. Fibres are grown outwards from a random first fibre. Each
+fibre in turn, taken in the order it was placed, gets up to ``neighbours_per_fibre``
+new neighbours. A new neighbour sits at a surface gap g = d_cl + g' from it, with g'
+exponential of mean ``gap_mean``, and at a random angle. It is kept if it is at least
+d_cl from every fibre and periodic image, and inside the cell across a side that is not
+periodic. When the front stops growing, every fibre is offered more tries. This goes
+on until the target volume fraction is reached or no fibre can be added. Placing
+fibres at near-contact gaps is what lets the NNA reach the 60 % of real tape, where
+random sequential addition jams lower.
+
+What is ours, not the 2010 paper's, because its measured distributions are not in the
+reference:
+* the exponential gap law (mean ``gap_mean``) and the uniform angle; the 2010 paper draws
+  first and second nearest-neighbour distances and angles from micrograph statistics;
+* the diameter distribution: normal, mean 5.2 µm (IM7, Deignan et al.), standard
+  deviation ``d_std`` (default 0.25 µm), truncated at ±3σ.
+
+The result is reproducible from ``seed``. Fibres that cross a periodic side are one
+fibre whose images appear on both sides: the paper's East/West pairs.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .geometry import Fibre, GeometryError, PeriodicCell
+
+__all__ = ["nna_packing", "read_packing_csv", "write_packing_csv"]
+
+
+def nna_packing(*, Lx: float = 40.0, Ly: float = 40.0, volume_fraction: float = 0.60, d_mean: float = 5.2,
+                d_std: float = 0.25, clearance: float = 0.01, gap_mean: float = 0.15,
+                neighbours_per_fibre: int = 6, tries: int = 60, periodic=(True, False), seed: int = 0) -> PeriodicCell:
+    """A random packing grown by nearest neighbours (see the module docstring).
+
+    Args:
+        Lx, Ly: cell size, µm (the paper's RVE: 40 × 40).
+        volume_fraction: target fibre area fraction (the paper: ≈ 0.60); placing stops
+            at the first fibre that reaches it.
+        d_mean, d_std: diameter distribution, µm (normal, truncated at ±3σ; d_std = 0
+            gives equal fibres).
+        clearance: the minimum surface gap d_cl, µm.
+        gap_mean: mean of the exponential part of the gap to the parent fibre, µm.
+        neighbours_per_fibre: new neighbours tried round each fibre per pass.
+        tries: random tries per neighbour.
+        periodic: (x, y) periodicity (the paper: East/West only).
+        seed: random seed.
+
+    Raises:
+        GeometryError: the target could not be reached; the message gives the fraction
+            that was.
+        ValueError: a non-positive size, fraction outside (0, 1), and so on.
+    """
+    for name, v in (("Lx", Lx), ("Ly", Ly), ("d_mean", d_mean), ("clearance", clearance), ("gap_mean", gap_mean)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be positive, got {v!r}")
+    if not (0 < volume_fraction < 1):
+        raise ValueError(f"volume_fraction must be in (0, 1), got {volume_fraction!r}")
+    if not (math.isfinite(d_std) and d_std >= 0):
+        raise ValueError(f"d_std must be ≥ 0, got {d_std!r}")
+    rng = np.random.default_rng(seed)
+    periodic = tuple(bool(p) for p in periodic)
+
+    def diameter():
+        if d_std == 0:
+            return d_mean
+        while True:
+            d = rng.normal(d_mean, d_std)
+            if abs(d - d_mean) <= 3 * d_std and d > 0:
+                return float(d)
+
+    # spatial hash of placed fibres (centres in the cell), cell size ≥ the largest reach
+    dmax = d_mean + 3 * d_std
+    bucket = dmax + clearance + 4 * gap_mean
+    nbx, nby = max(1, int(Lx // bucket)), max(1, int(Ly // bucket))
+    bx, by = Lx / nbx, Ly / nby
+    grid: dict = {}
+    xs, ys, rs = [], [], []
+
+    def cells_near(x, y):
+        i, j = int(x // bx), int(y // by)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                ii, jj = i + di, j + dj
+                if periodic[0]:
+                    ii %= nbx
+                if periodic[1]:
+                    jj %= nby
+                if 0 <= ii < nbx and 0 <= jj < nby:
+                    yield grid.get((ii, jj), ())
+
+    def fits(x, y, r):
+        if not periodic[0] and (x - r < 0 or x + r > Lx):
+            return False
+        if not periodic[1] and (y - r < 0 or y + r > Ly):
+            return False
+        for bucket_list in cells_near(x, y):
+            for k in bucket_list:
+                dx = x - xs[k]
+                dy = y - ys[k]
+                if periodic[0]:
+                    dx -= Lx * round(dx / Lx)
+                if periodic[1]:
+                    dy -= Ly * round(dy / Ly)
+                if math.hypot(dx, dy) - r - rs[k] < clearance * (1 + 1e-9):
+                    return False
+        return True
+
+    def add(x, y, r):
+        k = len(xs)
+        xs.append(x)
+        ys.append(y)
+        rs.append(r)
+        grid.setdefault((int(x // bx) % nbx, int(y // by) % nby), []).append(k)
+
+    target_area = volume_fraction * Lx * Ly
+    area = 0.0
+    r0 = 0.5 * diameter()
+    x0 = rng.uniform(0, Lx) if periodic[0] else rng.uniform(r0, Lx - r0)
+    y0 = rng.uniform(0, Ly) if periodic[1] else rng.uniform(r0, Ly - r0)
+    if r0 * 2 >= min(Lx, Ly):
+        raise GeometryError(f"a fibre of diameter {2 * r0:.3g} µm does not fit in the {Lx:g} × {Ly:g} µm cell")
+    add(x0, y0, r0)
+    area += math.pi * r0 * r0
+    for _pass in range(50):
+        added = 0
+        front = 0
+        while front < len(xs) and area < target_area:
+            px, py, pr = xs[front], ys[front], rs[front]
+            for _ in range(neighbours_per_fibre):
+                r = 0.5 * diameter()
+                for _t in range(tries):
+                    g = clearance + rng.exponential(gap_mean)
+                    a = rng.uniform(0, 2 * math.pi)
+                    x = px + (pr + r + g) * math.cos(a)
+                    y = py + (pr + r + g) * math.sin(a)
+                    if periodic[0]:
+                        x %= Lx
+                    if periodic[1]:
+                        y %= Ly
+                    if fits(x, y, r):
+                        add(x, y, r)
+                        area += math.pi * r * r
+                        added += 1
+                        break
+                if area >= target_area:
+                    break
+            front += 1
+        if area >= target_area or added == 0:
+            break
+    vf = area / (Lx * Ly)
+    if area < target_area:
+        raise GeometryError(f"NNA packing reached a volume fraction of {vf:.3f}, not the {volume_fraction:.3f} asked for "
+                            f"(seed {seed}); lower the target, the clearance or gap_mean")
+    fibres = tuple(Fibre(float(x), float(y), float(2 * r)) for x, y, r in zip(xs, ys, rs))
+    return PeriodicCell(Lx, Ly, fibres, periodic, clearance)
+
+
+PACKING_COLUMNS = ("x_um", "y_um", "d_um")
+
+
+def write_packing_csv(cell: PeriodicCell, path) -> Path:
+    """Write a packing: a ``# Lx_um=… Ly_um=… periodic=… clearance_um=…`` line, then
+    the columns x_um, y_um, d_um (atomically)."""
+    from .io import atomic_path
+
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        with tmp.open("w", newline="") as fh:
+            fh.write(f"# Lx_um={cell.Lx!r} Ly_um={cell.Ly!r} periodic={int(cell.periodic[0])}{int(cell.periodic[1])} "
+                     f"clearance_um={cell.clearance!r}\n")
+            w = csv.writer(fh)
+            w.writerow(PACKING_COLUMNS)
+            for f in cell.fibres:
+                w.writerow([repr(f.x), repr(f.y), repr(f.d)])
+    return path
+
+
+def read_packing_csv(path, *, Lx: float | None = None, Ly: float | None = None, periodic=None,
+                     clearance: float | None = None) -> PeriodicCell:
+    """Read a packing a user brings: columns x_um, y_um, d_um, and the cell size either
+    in a ``# Lx_um=… Ly_um=…`` header line or as arguments (arguments win). The cell is
+    validated (overlaps, clearance, fibres leaving a non-periodic side, periodic
+    images) with errors that name the fibres.
+
+    Raises:
+        FileNotFoundError, ValueError (bad columns or numbers), GeometryError.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"packing file not found: {path}")
+    meta: dict = {}
+    rows = []
+    with path.open(newline="") as fh:
+        for line in fh:
+            s = line.strip()
+            if not s:
+                continue
+            if s.startswith("#"):
+                for tok in s.lstrip("#").split():
+                    if "=" in tok:
+                        k, v = tok.split("=", 1)
+                        meta[k] = v
+                continue
+            rows.append(next(csv.reader([s])))
+    if not rows or [h.strip() for h in rows[0]] != list(PACKING_COLUMNS):
+        raise ValueError(f"{path}: the header must be {','.join(PACKING_COLUMNS)}, got {rows[0] if rows else 'nothing'}")
+    vals = []
+    for n, row in enumerate(rows[1:], start=2):
+        if len(row) != 3:
+            raise ValueError(f"{path}: data row {n} has {len(row)} fields, expected 3")
+        try:
+            vals.append([float(v) for v in row])
+        except ValueError:
+            raise ValueError(f"{path}: data row {n}: not a number in {row}") from None
+    try:
+        Lx = float(meta["Lx_um"]) if Lx is None else float(Lx)
+        Ly = float(meta["Ly_um"]) if Ly is None else float(Ly)
+    except KeyError:
+        raise ValueError(f"{path}: give the cell size (Lx, Ly) as arguments or in a '# Lx_um=… Ly_um=…' line") from None
+    if periodic is None:
+        p = meta.get("periodic", "10")
+        periodic = (p[0] == "1", p[1] == "1")
+    clearance = float(meta.get("clearance_um", 0.01)) if clearance is None else float(clearance)
+    fibres = []
+    for n, (x, y, d) in enumerate(vals):
+        if periodic[0]:
+            x %= Lx
+        if periodic[1]:
+            y %= Ly
+        fibres.append(Fibre(x, y, d))
+    return PeriodicCell(Lx, Ly, tuple(fibres), tuple(periodic), clearance)
