@@ -105,10 +105,11 @@ class ConstraintMap:
         ft = cm.facet_tags
         mark = dolfinx.fem.Function(W)
         count = dolfinx.fem.Function(W)
+        subs = [W.sub(0).sub(c) for c in (0, 1)]  # building a sub-space is costly: once
         for k in range(nf):
             facets = ft.find(FIBRE_TAG0 + k)
             for c in (0, 1):
-                d = dolfinx.fem.locate_dofs_topological(W.sub(0).sub(c), tdim - 1, facets)
+                d = dolfinx.fem.locate_dofs_topological(subs[c], tdim - 1, facets)
                 mark.x.array[d] += k + 1
                 count.x.array[d] += 1
         for f in (mark, count):
