@@ -242,7 +242,9 @@ class FibreFlowSolver:
         """Resistance of a linear law: melt force on every fibre = −(R · U_a + g₀).
 
         Args:
-            active: list of (k, d) fibre unknowns whose velocity varies (µm/s).
+            active: the unknowns whose velocity varies: each entry is a fibre unknown
+                (k, d), or a list of them that move together with one velocity (a rigid
+                group, e.g. the fibres gripped by a platen: the paper's North set).
             U_base: velocities of the fibre unknowns not in ``active`` (default zero).
 
         Returns:
@@ -252,17 +254,20 @@ class FibreFlowSolver:
         """
         if not self.forms.linear:
             raise TypeError("resistance() needs a linear law (Newtonian or Maxwell); use solve() and forces()")
-        active = [tuple(a) for a in active]
+        groups = [[tuple(a)] if np.ndim(a) == 1 and len(a) == 2 and np.isscalar(a[0]) else [tuple(m) for m in a]
+                  for a in active]
         base = np.zeros((self.n_fibres, 3)) if U_base is None else self._generalised(U_base).copy()
-        for (k, d) in active:
-            base[k, d] = 0.0
+        for grp in groups:
+            for (k, d) in grp:
+                base[k, d] = 0.0
         self.solve(base, case="resistance: base state")
         g0 = -self.forces()["total"]
-        R = np.empty((self.n_fibres, 3, len(active)))
-        for j, (k, d) in enumerate(active):
+        R = np.empty((self.n_fibres, 3, len(groups)))
+        for j, grp in enumerate(groups):
             U = base.copy()
-            U[k, d] = 1.0
-            self.solve(U, case=f"resistance: fibre {k} {'xyω'[d]}")
+            for (k, d) in grp:
+                U[k, d] = 1.0
+            self.solve(U, case="resistance: " + ", ".join(f"fibre {k} {'xyω'[d]}" for k, d in grp))
             R[:, :, j] = -self.forces()["total"] - g0
         self.solve(base, case="resistance: base state")
         return R, g0

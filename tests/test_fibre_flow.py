@@ -40,3 +40,15 @@ def test_nonlinear_force_driven_fibre_balances(cell_mesh):
     assert U[1, 0] > 1.2 * 5.0 / R[1, 0, 0]
     s.destroy()
     n.destroy()
+
+
+def test_rigid_group_column_is_the_sum_of_its_members(cell_mesh):
+    """A platen moving a set of fibres together: by linearity its resistance column is
+    the sum of the members' columns."""
+    s = FibreFlowSolver(cell_mesh, Newtonian(421.0))
+    R1, _ = s.resistance([(0, 0), (1, 0)])
+    Rg, _ = s.resistance([[(0, 0), (1, 0)]])
+    np.testing.assert_allclose(Rg[:, :, 0], R1[:, :, 0] + R1[:, :, 1], rtol=1e-9, atol=1e-12)
+    # both fibres moving together in a periodic cell: a rigid translation of everything, no force
+    np.testing.assert_allclose(Rg[:, :2, 0], 0.0, atol=1e-9 * np.abs(R1).max())
+    s.destroy()
