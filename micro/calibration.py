@@ -16,7 +16,6 @@ and checks that the shipped numbers are what the fit gives.
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, field
 from importlib import resources
@@ -85,20 +84,10 @@ def read_viscosity_csv(path) -> ViscosityData:
         ValueError: wrong or missing columns, a value that is not a number, NaN, or a
             non-positive rate or viscosity; the message names the column, row and value.
     """
+    from .io import read_commented_csv
+
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"viscosity data file not found: {path}")
-    comments: list[str] = []
-    rows: list[list[str]] = []
-    with path.open(newline="") as fh:
-        for line in fh:
-            s = line.strip()
-            if not s:
-                continue
-            if s.startswith("#"):
-                comments.append(s.lstrip("#").strip())
-            else:
-                rows.append(next(csv.reader([s])))
+    comments, rows = read_commented_csv(path, "viscosity data")
     if not rows:
         raise ValueError(f"{path}: no header row (expected columns {RATE_COLUMN},{VISCOSITY_COLUMN})")
     header = [h.strip() for h in rows[0]]

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_path", "write_json"]
+__all__ = ["atomic_path", "write_json", "read_commented_csv"]
 
 
 @contextmanager
@@ -53,3 +53,25 @@ def write_json(path, obj) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(obj, indent=2, default=_default) + "\n")
     return Path(path)
+
+
+def read_commented_csv(path, what: str = "data") -> tuple[list[str], list[list[str]]]:
+    """Read a CSV whose ``#`` lines are comments: returns (comment texts, rows), blank
+    lines skipped. Raises ``FileNotFoundError`` naming ``what`` if the file is missing."""
+    import csv
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} file not found: {path}")
+    comments: list[str] = []
+    rows: list[list[str]] = []
+    with path.open(newline="") as fh:
+        for line in fh:
+            s = line.strip()
+            if not s:
+                continue
+            if s.startswith("#"):
+                comments.append(s.lstrip("#").strip())
+            else:
+                rows.append(next(csv.reader([s])))
+    return comments, rows

@@ -193,23 +193,16 @@ def read_packing_csv(path, *, Lx: float | None = None, Ly: float | None = None, 
     Raises:
         FileNotFoundError, ValueError (bad columns or numbers), GeometryError.
     """
+    from .io import read_commented_csv
+
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"packing file not found: {path}")
+    comments, rows = read_commented_csv(path, "packing")
     meta: dict = {}
-    rows = []
-    with path.open(newline="") as fh:
-        for line in fh:
-            s = line.strip()
-            if not s:
-                continue
-            if s.startswith("#"):
-                for tok in s.lstrip("#").split():
-                    if "=" in tok:
-                        k, v = tok.split("=", 1)
-                        meta[k] = v
-                continue
-            rows.append(next(csv.reader([s])))
+    for line in comments:
+        for tok in line.split():
+            if "=" in tok:
+                k, v = tok.split("=", 1)
+                meta[k] = v
     if not rows or [h.strip() for h in rows[0]] != list(PACKING_COLUMNS):
         raise ValueError(f"{path}: the header must be {','.join(PACKING_COLUMNS)}, got {rows[0] if rows else 'nothing'}")
     vals = []

@@ -1,6 +1,5 @@
 """Periodic cells, their validation, and the gmsh meshes (µm)."""
 
-import math
 
 import numpy as np
 import pytest

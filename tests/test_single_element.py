@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from micro.calibration import PROTOCOL_STRAIN, peek_380C, peek_380C_data
+from micro.calibration import peek_380C
 from micro.melt import MultiModeMaxwell
-from micro.melt_report import DEFAULT_RATES, DEFAULT_STRAINS, check_law
+from micro.melt_report import check_law
 from micro.single_element import HomogeneousCell, shear_rate_sweep
 
 KINDS = ["cross", "carreau-yasuda", "maxwell"]
