@@ -151,6 +151,13 @@ class FibreFlowSolver:
                              f"got {U.shape}")
         return U
 
+    def _check_unknowns(self, unknowns, what: str) -> None:
+        """Every (k, d) must name a fibre (0 ≤ k < n_fibres) and a direction (0: x, 1: y, 2: rotation)."""
+        for k, d in unknowns:
+            if not (0 <= int(k) < self.n_fibres and int(d) in (0, 1, 2)):
+                raise ValueError(f"{what}: ({k}, {d}) is not a fibre unknown; fibres 0..{self.n_fibres - 1}, "
+                                 "directions 0 (x), 1 (y), 2 (rotation)")
+
     def reset(self) -> None:
         """Melt at rest, fibres at rest, no stress history."""
         self.forms.reset()
@@ -256,6 +263,8 @@ class FibreFlowSolver:
             raise TypeError("resistance() needs a linear law (Newtonian or Maxwell); use solve() and forces()")
         groups = [[tuple(a)] if np.ndim(a) == 1 and len(a) == 2 and np.isscalar(a[0]) else [tuple(m) for m in a]
                   for a in active]
+        for grp in groups:
+            self._check_unknowns(grp, "resistance")
         base = np.zeros((self.n_fibres, 3)) if U_base is None else self._generalised(U_base).copy()
         for grp in groups:
             for (k, d) in grp:
@@ -279,6 +288,7 @@ class FibreFlowSolver:
         (exact for a linear law; the last Newton iterate's for a non-linear one)."""
         if self._Ar is None:
             raise RuntimeError("tangent_resistance() needs a solve first")
+        self._check_unknowns(active, "tangent_resistance")
         A, P = self._A, self.cmap.P
         y = self._full.duplicate()
         w = self._full.duplicate()
@@ -311,6 +321,7 @@ class FibreFlowSolver:
         U = self._generalised(U).copy()
         F_ext = self._generalised(F_ext)
         free = [tuple(a) for a in free]
+        self._check_unknowns(free, case)
         if not free:
             return U, self.solve(U, case=case, G=G)
         ks, ds = [k for k, _ in free], [d for _, d in free]

@@ -52,3 +52,14 @@ def test_rigid_group_column_is_the_sum_of_its_members(cell_mesh):
     # both fibres moving together in a periodic cell: a rigid translation of everything, no force
     np.testing.assert_allclose(Rg[:, :2, 0], 0.0, atol=1e-9 * np.abs(R1).max())
     s.destroy()
+
+
+def test_unknown_fibre_unknowns_are_named(cell_mesh):
+    s = FibreFlowSolver(cell_mesh, Newtonian(421.0))
+    with pytest.raises(ValueError, match=r"\(5, 0\) is not a fibre unknown"):
+        s.resistance([(5, 0)])
+    with pytest.raises(ValueError, match="not a fibre unknown"):
+        s.solve_loads(np.zeros((2, 2)), free=[(1, 3)], F_ext=np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="shape"):
+        s.solve(np.zeros((4, 2)))
+    s.destroy()
