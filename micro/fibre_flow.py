@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -30,7 +31,13 @@ from .stokes import ConvergenceError, MeltForms, NewtonOps, SolveInfo, make_ksp,
 
 from dolfinx.fem import petsc as fem_petsc  # noqa: E402
 
-__all__ = ["FibreFlowSolver", "FORCE_UNIT"]
+
+def dolfinx_la():
+    import dolfinx.la
+
+    return dolfinx.la
+
+__all__ = ["FibreFlowSolver", "FORCE_UNIT", "LinearBasis"]
 
 log = logging.getLogger(__name__)
 
@@ -38,6 +45,39 @@ log = logging.getLogger(__name__)
 FORCE_UNIT = 1e-6
 
 _count = 0
+
+
+@dataclass
+class LinearBasis:
+    """The responses of a linear melt to unit motions, one per column (see
+    :meth:`FibreFlowSolver.linear_basis`). Everything the melt does is a linear
+    combination of the columns: for column weights c (µm/s for a fibre unknown, 1/s for
+    a gradient component) the melt force on fibre k is ``force[:, k, :] ᵀ c`` and so on.
+
+    Attributes:
+        columns: the column specifications, as given.
+        eta: the melt viscosity the columns were computed with, Pa·s (the responses are
+            proportional to it).
+        force, force_pressure, force_viscous: (n_col, n_fibres, 3) melt force on every
+            fibre (µN per µm; the third entry the torque, µN·µm per µm): the total, the
+            pressure drag (−∫ p n ds) and the skin-friction drag (deviatoric traction).
+        macro: (n_col, 2, 2) macroscopic stress Σ (Pa; NaN where a side is not periodic).
+        pressure: (n_col, n_p) the melt pressure (Pa) at the P1 pressure dofs this rank
+            owns; ``weights`` (n_p,) their lumped areas (µm², ∫ φ_i dx).
+        dissipation: (n_col, n_col) the melt's dissipation form (µN·µm/s per µm per
+            (column unit)²): cᵀ D c is the power dissipated per µm of fibre.
+        wall_s: seconds to compute the basis.
+    """
+
+    columns: list
+    eta: float
+    force: np.ndarray
+    force_pressure: np.ndarray
+    force_viscous: np.ndarray
+    macro: np.ndarray
+    pressure: np.ndarray
+    weights: np.ndarray
+    wall_s: float
 
 
 class FibreFlowSolver:
@@ -281,6 +321,131 @@ class FibreFlowSolver:
         self.solve(base, case="resistance: base state")
         return R, g0
 
+    def _lift(self, spec) -> PETSc.Vec:
+        """Full-space lift of one basis column: a fibre unknown (k, d), a rigid group
+        [(k, d), ...] moving together, or ("G", a, b), a unit macroscopic gradient."""
+        v = self._full.duplicate()
+        with v.localForm() as lf:
+            lf.set(0.0)
+        if isinstance(spec, tuple) and len(spec) == 3 and spec[0] == "G":
+            a, b = int(spec[1]), int(spec[2])
+            if (a, b) not in self.cmap.J:
+                raise ValueError(f"a macroscopic gradient component G[{a},{b}] needs a cell periodic in {'xy'[b]}")
+            v.axpy(1.0, self.cmap.J[(a, b)])
+            return v
+        grp = [tuple(spec)] if np.ndim(spec) == 1 and len(spec) == 2 and np.isscalar(spec[0]) else \
+            [tuple(m) for m in spec]
+        self._check_unknowns(grp, "linear basis")
+        for k, d in grp:
+            v.axpy(1.0, self.cmap.E[(int(k), int(d))])
+        return v
+
+    def linear_basis(self, columns, *, pressure: bool = True) -> LinearBasis:
+        """The melt's response to each column moving at unit rate with everything else at
+        rest: a fibre unknown (k, d) at 1 µm/s (d = 2: 1 rad/s), a rigid group of them
+        (a list), or ("G", a, b), a unit macroscopic velocity gradient (1/s).
+
+        One factorisation and one multiple-right-hand-side solve (MUMPS solves all the
+        columns together), then a few matrix-vector products per column. Needs a linear
+        law at the current time step (Newtonian, or Maxwell relaxed or at a fixed step)
+        and no stress history: the state is reset first.
+        """
+        if not self.forms.linear:
+            raise TypeError("linear_basis() needs a linear law (Newtonian or Maxwell); use solve() and forces()")
+        import ufl
+        from dolfinx import fem
+
+        t0 = time.perf_counter()
+        comm = self.comm
+        fm = self.forms
+        for m in fm.modes:
+            m["tau"].x.array[:] = 0.0
+        lifts = [self._lift(c) for c in columns]
+        n_col = len(lifts)
+        key = ("linear", self._dt_key())
+        if key != self._key:
+            self._factorise(fm.J)
+            self._key = key
+        A, P = self._A, self.cmap.P
+        # pressure-drag operator: d(F_press)/dw, assembled once
+        if getattr(self, "_Ap", None) is None:
+            dw = ufl.TrialFunction(fm.W)
+            self._Ap_form = fem.form(ufl.derivative(fm.press_ufl, fm.w, dw))
+            self._Ap = fem_petsc.create_matrix(self._Ap_form)
+        Ap = self._Ap
+        Ap.zeroEntries()
+        fem_petsc.assemble_matrix(Ap, self._Ap_form)
+        Ap.assemble()
+        # right-hand sides −Pᵀ A L_j, as one dense block
+        n_loc, n_red = P.getLocalSize()[1], P.getSize()[1]
+        B = PETSc.Mat().createDense(((n_loc, n_red), (None, n_col)), comm=comm)
+        B.setUp()
+        X = PETSc.Mat().createDense(((n_loc, n_red), (None, n_col)), comm=comm)
+        X.setUp()
+        y = self._full.duplicate()
+        for j, L in enumerate(lifts):
+            A.mult(L, y)
+            col = B.getDenseColumnVec(j, mode="w")
+            P.multTranspose(y, col)
+            col.scale(-1.0)
+            B.restoreDenseColumnVec(j, mode="w")
+        B.assemble()
+        self._ksp.matSolve(B, X)
+        reason = self._ksp.getConvergedReason()
+        if reason < 0:
+            raise ConvergenceError(f"linear basis: the multiple-right-hand-side solve failed (PETSc reason {reason})")
+        nf = self.n_fibres
+        force = np.empty((n_col, nf, 3))
+        fp = np.empty((n_col, nf, 3))
+        macro = np.full((n_col, 2, 2), np.nan)
+        Vp, pmap = self._pressure_dofs()
+        n_own_p = pmap.size
+        press = np.empty((n_col, n_own_p)) if pressure else np.empty((n_col, 0))
+        x = self._full.duplicate()
+        cell = self.cmap.cell
+        sc = self.force_scale
+        for j, L in enumerate(lifts):
+            col = X.getDenseColumnVec(j, mode="r")
+            P.mult(col, x)
+            X.restoreDenseColumnVec(j, mode="r")
+            x.axpy(1.0, L)
+            A.mult(x, y)
+            force[j] = -sc * self.cmap.fibre_forces(y)
+            macro[j] = fm.eta_ref * self.cmap.macro_reactions(y) / (cell.Lx * cell.Ly)
+            Ap.mult(x, y)
+            fp[j] = -sc * self.cmap.fibre_forces(y)
+            if pressure:
+                x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+                press[j] = fm.eta_ref * x.array_r[pmap]
+        for obj in [B, X, y, x] + lifts:
+            obj.destroy()
+        eta = fm.eta_ref * (float(fm._eta_eff.value) if fm.modes else 1.0)
+        wall = time.perf_counter() - t0
+        log.info("linear basis: %d columns, %d dofs in %.2f s", n_col, self.num_dofs, wall)
+        return LinearBasis(list(columns), eta, force, fp, force - fp, macro, press, self._pressure_weights(), wall)
+
+    def _pressure_dofs(self):
+        """The pressure space and the local indices (into the mixed vector) of the P1
+        pressure dofs this rank owns."""
+        if getattr(self, "_pdofs", None) is None:
+            Q, m = self.forms.W.sub(1).collapse()
+            m = np.asarray(m, dtype=np.int64)
+            n_own = Q.dofmap.index_map.size_local
+            self._pdofs = (Q, m[:n_own])
+        return self._pdofs
+
+    def _pressure_weights(self) -> np.ndarray:
+        """Lumped areas ∫ φ_i dx (µm²) of the owned pressure dofs (periodic copies
+        counted separately, so the weights sum to the melt area)."""
+        import ufl
+        from dolfinx import fem
+
+        Q, m = self._pressure_dofs()
+        q = ufl.TestFunction(Q)
+        vec = fem.assemble_vector(fem.form(q * ufl.dx(domain=self.forms.domain)))
+        vec.scatter_reverse(dolfinx_la().InsertMode.add)
+        return vec.array[: m.size].copy()
+
     def tangent_resistance(self, active) -> np.ndarray:
         """dM/dU at the current state: how the melt force on every fibre (n_fibres × 2)
         changes with the velocity of each fibre unknown in ``active``; shape
@@ -342,6 +507,8 @@ class FibreFlowSolver:
     def destroy(self) -> None:
         for obj in (self._ksp, self._A, self._F, self._r, self._dxm, self._full):
             obj.destroy()
+        if getattr(self, "_Ap", None) is not None:
+            self._Ap.destroy()
         if self._Ar is not None:
             self._Ar.destroy()
         self.cmap.destroy()

@@ -88,7 +88,7 @@ class SpringSolution:
     status: str
 
 
-def solve_threshold_springs(R, b, F_s, *, rtol: float = 1e-10) -> SpringSolution:
+def solve_threshold_springs(R, b, F_s, *, stiffness=None, previous=None, rtol: float = 1e-10) -> SpringSolution:
     """Velocities of fibres held by rigid-plastic threshold springs in a linear melt.
 
     The melt force on the free fibre unknowns is −(R U + b) (R symmetric positive
@@ -104,10 +104,19 @@ def solve_threshold_springs(R, b, F_s, *, rtol: float = 1e-10) -> SpringSolution
     set, SciPy's BVLS), and U = −R⁻¹(b + z). No spring stiffness to tune, no chatter:
     every unknown is either stuck (|z| < F_s, U = 0) or sliding (|z| = F_s).
 
+    Elastic-plastic springs (one implicit step of the paper's spring, whose force rises
+    over a travel δ_s): with ``stiffness`` κ_i = (F_s/δ_s)·Δt (µN per µm per µm/s) and
+    the springs' previous balance forces ``previous`` z⁰ (= minus their force on the
+    fibres), a spring below F_s stretches, z = z⁰ + κ U, and slides at F_s. The dual
+    gains the term Σ (z_i − z⁰_i)²/(2κ_i): still a box-constrained least-squares problem,
+    solved the same way; κ = ∞ (default) is the rigid-plastic spring.
+
     Args:
         R: (n, n) resistance, symmetric positive definite.
         b: (n,) force offset.
         F_s: threshold per unknown (scalar or (n,)), ≥ 0; 0 means no spring.
+        stiffness: κ per unknown (scalar or (n,), > 0, inf for rigid-plastic), or None.
+        previous: z⁰ per unknown (default 0), |z⁰| ≤ F_s.
 
     Raises:
         ValueError: R not symmetric positive definite, a negative threshold, or
@@ -137,17 +146,44 @@ def solve_threshold_springs(R, b, F_s, *, rtol: float = 1e-10) -> SpringSolution
         raise ValueError("the resistance matrix R is not positive definite") from None
     L = np.tril(c) if low else np.triu(c).T
     Linv = solve_triangular(L, np.eye(n), lower=True)  # ‖L⁻¹(z + b)‖² = (z + b)ᵀR⁻¹(z + b)
-    res = lsq_linear(Linv, -Linv @ b, bounds=(-Fs, Fs + 1e-300), method="bvls", tol=1e-14, lsmr_tol=None)
+    if stiffness is None:
+        kappa = np.full(n, np.inf)
+    else:
+        kappa = np.broadcast_to(np.asarray(stiffness, dtype=float), (n,)).copy()
+        if np.any(np.isnan(kappa)) or np.any(kappa <= 0):
+            raise ValueError("spring stiffnesses must be positive (inf for a rigid-plastic spring)")
+    z0 = np.zeros(n) if previous is None else np.broadcast_to(np.asarray(previous, dtype=float), (n,)).copy()
+    if np.any(~np.isfinite(z0)) or np.any(np.abs(z0) > Fs * (1 + 1e-9) + 1e-300):
+        raise ValueError("previous spring forces must be finite and within ±F_s")
+    elastic = np.isfinite(kappa) & (Fs > 0)
+    A_ls, y_ls = Linv, -Linv @ b
+    if elastic.any():
+        e = np.nonzero(elastic)[0]
+        rows = np.zeros((e.size, n))
+        rows[np.arange(e.size), e] = 1.0 / np.sqrt(kappa[e])
+        A_ls = np.vstack([A_ls, rows])
+        y_ls = np.concatenate([y_ls, z0[e] / np.sqrt(kappa[e])])
+    res = lsq_linear(A_ls, y_ls, bounds=(-Fs, Fs + 1e-300), method="bvls", tol=1e-14, lsmr_tol=None)
     z = np.clip(res.x, -Fs, Fs)
     U = -cho_solve((c, low), b + z)
     scale = max(np.abs(b).max(), Fs.max(), 1e-300)
-    sliding = np.abs(np.abs(z) - Fs) <= rtol * scale
-    stuck = ~sliding
-    U[stuck] = 0.0  # exactly: a stuck fibre does not move
-    # re-solve the sliding unknowns with the stuck ones at rest, signs fixed
-    if sliding.any():
-        s = np.nonzero(sliding)[0]
-        U_s = np.linalg.solve(Rs[np.ix_(s, s)], -(b[s] + z[s]))
-        U[s] = U_s
+    sliding = (np.abs(np.abs(z) - Fs) <= rtol * scale) & (Fs > 0) | (Fs == 0)
+    stuck = ~sliding & ~elastic
+    U[stuck] = 0.0  # exactly: a rigid-plastic spring below F_s does not move
+    # re-solve the moving unknowns with the stuck ones at rest: the sliding ones at their
+    # fixed spring force, the elastic ones with their stiffness in the matrix
+    move = np.nonzero(~stuck)[0]
+    if move.size:
+        Rm = Rs[np.ix_(move, move)].copy()
+        rhs = -b[move].copy()
+        for j, i in enumerate(move):
+            if sliding[i] or not elastic[i]:
+                rhs[j] -= z[i]
+            else:  # z_i = z0_i + κ_i U_i
+                Rm[j, j] += kappa[i]
+                rhs[j] -= z0[i]
+        U[move] = np.linalg.solve(Rm, rhs)
+        el = elastic & ~sliding
+        z[el] = z0[el] + kappa[el] * U[el]
     spring = -z  # force of the spring on the fibre: opposite to the balance force z
-    return SpringSolution(U, spring, sliding, str(res.message))
+    return SpringSolution(U, spring, sliding & (Fs > 0), str(res.message))

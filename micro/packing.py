@@ -37,7 +37,8 @@ __all__ = ["nna_packing", "read_packing_csv", "write_packing_csv"]
 
 def nna_packing(*, Lx: float = 40.0, Ly: float = 40.0, volume_fraction: float = 0.60, d_mean: float = 5.2,
                 d_std: float = 0.25, clearance: float = 0.01, gap_mean: float = 0.15,
-                neighbours_per_fibre: int = 6, tries: int = 60, periodic=(True, False), seed: int = 0) -> PeriodicCell:
+                neighbours_per_fibre: int = 6, tries: int = 60, periodic=(True, False), edge_rows: bool = False,
+                edge_gap: float = 0.2, seed: int = 0) -> PeriodicCell:
     """A random packing grown by nearest neighbours (see the module docstring).
 
     Args:
@@ -51,6 +52,11 @@ def nna_packing(*, Lx: float = 40.0, Ly: float = 40.0, volume_fraction: float = 
         neighbours_per_fibre: new neighbours tried round each fibre per pass.
         tries: random tries per neighbour.
         periodic: (x, y) periodicity (the paper: East/West only).
+        edge_rows: first lay a row of fibres along the South and the North side (each
+            fibre ``edge_gap`` from the side, neighbours at the NNA gaps), then grow the
+            packing from them: the rows the RVE's platens grip (needs a side that is not
+            periodic in y).
+        edge_gap: melt gap between an edge-row fibre and its side, µm.
         seed: random seed.
 
     Raises:
@@ -127,8 +133,32 @@ def nna_packing(*, Lx: float = 40.0, Ly: float = 40.0, volume_fraction: float = 
     y0 = rng.uniform(0, Ly) if periodic[1] else rng.uniform(r0, Ly - r0)
     if r0 * 2 >= min(Lx, Ly):
         raise GeometryError(f"a fibre of diameter {2 * r0:.3g} µm does not fit in the {Lx:g} × {Ly:g} µm cell")
-    add(x0, y0, r0)
-    area += math.pi * r0 * r0
+    if edge_rows:
+        if periodic[1]:
+            raise ValueError("edge_rows needs a cell that is not periodic in y (South and North sides)")
+        if not (math.isfinite(edge_gap) and edge_gap > 0):
+            raise ValueError(f"edge_gap must be positive, got {edge_gap!r}")
+        for south in (True, False):
+            x, r = x0, r0
+            first = True
+            while True:
+                y = edge_gap + r if south else Ly - edge_gap - r
+                if not fits(x % Lx if periodic[0] else x, y, r):
+                    if first:
+                        raise GeometryError(f"no room for the {'South' if south else 'North'} edge row")
+                    break
+                add(x % Lx if periodic[0] else x, y, r)
+                area += math.pi * r * r
+                first = False
+                r_new = 0.5 * diameter()
+                x = x + r + r_new + clearance + rng.exponential(gap_mean)
+                r = r_new
+                if not periodic[0] and x + r > Lx:
+                    break
+            r0 = 0.5 * diameter()
+    else:
+        add(x0, y0, r0)
+        area += math.pi * r0 * r0
     for _pass in range(50):
         added = 0
         front = 0

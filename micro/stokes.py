@@ -216,6 +216,7 @@ class MeltForms:
         self.J = fem.form(ufl.derivative(F, self.w, dw))
         self.F_visc = fem.form(visc)
         self.F_press = fem.form(press)
+        self.press_ufl = press
         self.Fn = self.Jn = None
         if not self.linear:
             Fn = ufl.inner(2.0 * D, _sym_grad(v)) * dx - p * ufl.div(v) * dx - q * ufl.div(u) * dx

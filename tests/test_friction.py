@@ -87,3 +87,36 @@ def test_laws():
         Coulomb(-0.1)
     with pytest.raises(ValueError, match="travel"):
         ThresholdSpring(0.01, 0.0)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_elastic_plastic_springs_match_an_independent_optimiser(seed):
+    """One implicit step of springs that stretch (z = z0 + κU) up to F_s, then slide:
+    the minimiser of ½UᵀRU + bᵀU + Σ φ_i(U_i), φ_i' = clip(z0_i + κ_i U_i, ±F_s)."""
+    rng = np.random.default_rng(seed)
+    n = 8
+    R, b = _random_spd(n, rng, cond=30), rng.normal(scale=3.0, size=n)
+    Fs = rng.uniform(0.5, 2.0, size=n)
+    kappa = rng.uniform(0.5, 5.0, size=n)
+    z0 = rng.uniform(-1, 1, size=n) * Fs * 0.9
+    sol = solve_threshold_springs(R, b, Fs, stiffness=kappa, previous=z0)
+
+    def phi(u):  # primitive of clip(z0 + κu, ±F_s), zero at u = 0
+        lo, hi = (-Fs - z0) / kappa, (Fs - z0) / kappa
+        uc = np.clip(u, lo, hi)
+        return z0 * uc + 0.5 * kappa * uc**2 + Fs * np.maximum(u - hi, 0) + Fs * np.maximum(lo - u, 0)
+
+    def fun(U):
+        g = R @ U + b + np.clip(z0 + kappa * U, -Fs, Fs)
+        return 0.5 * U @ R @ U + b @ U + phi(U).sum(), g
+
+    r = minimize(fun, np.zeros(n), jac=True, method="BFGS", options={"gtol": 1e-11, "maxiter": 10000})
+    np.testing.assert_allclose(sol.U, r.x, atol=1e-6)
+    z = -sol.spring_force
+    np.testing.assert_allclose(R @ sol.U + b + z, 0.0, atol=1e-9 * np.abs(b).max())  # equilibrium
+    el = ~sol.sliding
+    np.testing.assert_allclose(z[el], z0[el] + kappa[el] * sol.U[el], atol=1e-10)  # elastic: stretched
+    np.testing.assert_allclose(np.abs(z[sol.sliding]), Fs[sol.sliding], rtol=1e-10)  # sliding: at F_s
+    # infinitely stiff springs are the rigid-plastic ones
+    rp = solve_threshold_springs(R, b, Fs)
+    np.testing.assert_allclose(solve_threshold_springs(R, b, Fs, stiffness=np.inf).U, rp.U, atol=1e-12)

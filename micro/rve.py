@@ -1,0 +1,620 @@
+"""The RVE experiment (paper sec. 2.3, 3.2, Fig. 5, 8-12): a fibre packing sheared to a
+strain amplitude of 5 %, fibres held by friction springs, and the shear-banding
+diagnostics.
+
+Loading modes (``RVESetup.loading``):
+
+* ``"platens"`` (the paper's): East ↔ West periodic, the South and North sides free
+  melt surfaces. The South fibres (within ``south_band`` of y = 0) are fixed; the North
+  fibres (within ``north_band`` of y = L_y) move together in x with the control node n4
+  at u̇_x(n4) = γ̇ L_y (their y held, as gripped by a platen); rotation prevented. Every
+  fibre that is not South carries two rigid-plastic threshold springs (x and y): stuck
+  while the melt's pull is below F_s, sliding against exactly F_s once it reaches it.
+  The North fibres always slide (they are driven), so their x-springs add n_N F_s to the
+  force at n4: the paper's frictional yield at vanishing rate.
+  τ_RVE = F_x(n4)/(L_x t), γ̇_RVE = u̇_x(n4)/L_y, η_RVE = τ_RVE/γ̇_RVE.
+* ``"periodic"`` (homogenisation): the cell periodic in x and y, driven by the
+  macroscopic shear Ḡ = [[0, γ̇], [0, 0]] (u_x = γ̇ y + periodic fluctuation), every fibre
+  force-free, rotation prevented or torque-free; η = Σ_xy/γ̇ from the control-node
+  reactions. Springs are not available in this mode (the spring frame of a fully
+  periodic cell is not defined by the paper; see docs/rve.md).
+
+Analyses (``analysis``):
+
+* ``"quasi-steady"``: the melt in its steady viscous limit (a Maxwell law relaxed, η_0),
+  one instant. With a linear law, the whole melt response is a linear combination of a
+  *basis*: the response to each unknown moving at unit velocity (one factorisation and
+  one multiple-right-hand-side solve, :meth:`~micro.fibre_flow.FibreFlowSolver.linear_basis`).
+  Each rate is then a small convex stick/slip problem
+  (:func:`~micro.friction.solve_threshold_springs`): exact, and nearly free.
+* ``"transient"``: the constant-rate ramp from rest to the strain amplitude in
+  ``n_steps`` implicit steps, with the Maxwell law's memory. On the fixed (initial)
+  configuration the melt's velocity at every step is the same combination of the basis
+  fields (the history stresses of a linear law only add a pressure gradient), so the
+  memory is carried exactly by one "velocity history" per mode; the stick/slip state is
+  solved at every step, and a fibre "moved" if its x-spring slid at any step. The fibres'
+  displacement is integrated but the mesh is not moved (small-displacement analysis;
+  docs/rve.md states what that leaves out).
+
+Units: µm, µm/s, 1/s, µN per µm of fibre (the paper's; t = 1 µm nominal thickness), Pa.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .friction import solve_threshold_springs
+from .geometry import GeometryError, PeriodicCell
+from .melt import GeneralizedNewtonian, MeltLaw, MultiModeMaxwell, check_rates
+
+__all__ = ["RVESetup", "RVEResult", "RVEModel", "run_rve", "rve_cell", "MESH_PRESETS", "DEFAULT_RATES",
+           "PRESSURE_STATS"]
+
+log = logging.getLogger(__name__)
+
+#: 13 rates log-spaced over 10⁻³ … 10³ 1/s, plus the paper's reference rates 0.5 and 4.
+DEFAULT_RATES = np.unique(np.concatenate([np.logspace(-3, 3, 13), [0.5, 4.0]]))
+
+#: Named meshes (h_max, h_min, gap_elements; µm). "paper": the paper's 0.08 µm seed with
+#: the gaps refined (≈ 235,000 quadratic triangles for the default packing; the paper
+#: had ≈ 250,000).
+MESH_PRESETS = {
+    "coarse": dict(h_max=0.5, h_min=0.02, gap_elements=1.0),
+    "medium": dict(h_max=0.25, h_min=0.02, gap_elements=1.0),
+    "fine": dict(h_max=0.14, h_min=0.02, gap_elements=1.5),
+    "paper": dict(h_max=0.08, h_min=0.02, gap_elements=2.0),
+}
+
+#: The pressure statistics per rate (columns of ``RVEResult.pressure_stats``): for the
+#: positive (+) and negative (−) melt pressure, the area fraction, and the area-weighted
+#: mean and standard deviation of log10 |P| (P in Pa).
+#: NaN where there is no pressure of that sign.
+PRESSURE_STATS = ("frac_pos", "mean_log_pos", "std_log_pos", "frac_neg", "mean_log_neg", "std_log_neg")
+
+_TAU_UNIT = 1e6  # µN per µm / µm → Pa
+
+
+def rve_cell(seed: int = 0, **kw) -> PeriodicCell:
+    """The default RVE packing: 40 × 40 µm, NNA, ≈ 60 %, mean diameter 5.2 µm, East/West
+    periodic, with a South and a North row of fibres for the platens to grip
+    (:func:`~micro.packing.nna_packing` with ``edge_rows=True``)."""
+    from .packing import nna_packing
+
+    kw.setdefault("edge_rows", True)
+    return nna_packing(seed=seed, **kw)
+
+
+@dataclass(frozen=True)
+class RVESetup:
+    """Parameters of the RVE experiment (µm, µN per µm).
+
+    Args:
+        cell: the packing (default: :func:`rve_cell` of ``seed``).
+        seed: the packing seed when ``cell`` is not given.
+        loading: 'platens' (the paper's) or 'periodic' (homogenisation).
+        springs: friction springs on (True) or off.
+        F_s: the spring threshold μ_f F_N, µN per µm (the paper: 0.01), ≥ 0.
+        strain: the strain amplitude γ_RVE at which everything is measured (0.05), > 0.
+        north_band, south_band: a fibre whose surface comes within this distance of the
+            North (South) side belongs to the North (South) set, µm.
+        north_springs: the North fibres carry springs too (True, see the module docstring).
+        rotation: 'prevented' (the paper) or 'free' (torque-free fibres).
+        spring_travel: δ_s, the travel over which a spring's force rises to F_s in the
+            transient analysis, µm (the paper: 0.1); the quasi-steady analysis uses the
+            rigid-plastic limit.
+        thickness: nominal thickness t, µm (1).
+    """
+
+    cell: PeriodicCell | None = None
+    seed: int = 0
+    loading: str = "platens"
+    springs: bool = True
+    F_s: float = 0.01
+    strain: float = 0.05
+    north_band: float = 1.0
+    south_band: float = 1.0
+    north_springs: bool = True
+    rotation: str = "prevented"
+    spring_travel: float = 0.1
+    thickness: float = 1.0
+
+    def __post_init__(self):
+        if self.loading not in ("platens", "periodic"):
+            raise ValueError(f"loading must be 'platens' or 'periodic', got {self.loading!r}")
+        if self.rotation not in ("prevented", "free"):
+            raise ValueError(f"rotation must be 'prevented' or 'free', got {self.rotation!r}")
+        if not (isinstance(self.F_s, (int, float)) and math.isfinite(self.F_s) and self.F_s >= 0):
+            raise ValueError(f"the spring threshold F_s must be a finite number ≥ 0, got {self.F_s!r}")
+        for name in ("strain", "north_band", "south_band", "thickness", "spring_travel"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be positive, got {v!r}")
+        if self.cell is None:
+            object.__setattr__(self, "cell", rve_cell(self.seed))
+        cell = self.cell
+        if self.loading == "platens":
+            if cell.periodic != (True, False):
+                raise ValueError(f"the platens loading needs a cell periodic in x only, got periodic={cell.periodic}")
+            n, s = self.north, self.south
+            if not n:
+                raise GeometryError(f"the packing has no North fibres (none within {self.north_band:g} µm of "
+                                    f"y = {cell.Ly:g} µm): the platen grips nothing")
+            if not s:
+                raise GeometryError(f"the packing has no South fibres (none within {self.south_band:g} µm of y = 0)")
+            both = set(n) & set(s)
+            if both:
+                raise GeometryError(f"fibres {sorted(both)} are in both the North and the South set: the cell is "
+                                    "too thin for the bands")
+        else:
+            if cell.periodic != (True, True):
+                raise ValueError(f"the periodic loading needs a cell periodic in x and y, got periodic={cell.periodic}")
+            if self.springs and self.F_s > 0 and cell.fibres:
+                raise ValueError("springs are not available in the fully periodic loading (no frame to anchor them "
+                                 "in); use springs=False or loading='platens'")
+
+    @property
+    def north(self) -> list[int]:
+        """Indices of the North fibres (platens mode)."""
+        c = self.cell
+        return [k for k, f in enumerate(c.fibres) if f.y + f.r >= c.Ly - self.north_band]
+
+    @property
+    def south(self) -> list[int]:
+        """Indices of the South fibres (platens mode)."""
+        return [k for k, f in enumerate(self.cell.fibres) if f.y - f.r <= self.south_band]
+
+    @property
+    def free(self) -> list[int]:
+        """Fibres whose velocity the melt and the springs decide."""
+        if self.loading == "periodic":
+            return list(range(len(self.cell.fibres)))
+        fixed = set(self.north) | set(self.south)
+        return [k for k in range(len(self.cell.fibres)) if k not in fixed]
+
+    @property
+    def spring_fibres(self) -> list[int]:
+        """Fibres with springs (the paper's 44 of 54): the free ones, and the North ones
+        if ``north_springs``; empty without springs."""
+        if not self.springs or self.loading == "periodic":
+            return []
+        return sorted(self.free + (self.north if self.north_springs else []))
+
+    @property
+    def area(self) -> float:
+        """A_RVE = L_x × t, µm²."""
+        return self.cell.Lx * self.thickness
+
+    @property
+    def d_avg(self) -> float:
+        """Mean fibre diameter, µm."""
+        return float(np.mean([f.d for f in self.cell.fibres])) if self.cell.fibres else float("nan")
+
+    @property
+    def dP_req(self) -> float:
+        """ΔP_req = F_s/(d_avg t), Pa: the pressure difference across a fibre that
+        overcomes its spring."""
+        return self.F_s / (self.d_avg * self.thickness) * _TAU_UNIT
+
+    def describe(self) -> dict:
+        d = {k: v for k, v in asdict(self).items() if k != "cell"}
+        d["cell"] = self.cell.describe()
+        d["fibres"] = [[f.x, f.y, f.d] for f in self.cell.fibres]
+        d["north"], d["south"] = (self.north, self.south) if self.loading == "platens" else ([], [])
+        d["spring_fibres"] = self.spring_fibres
+        return d
+
+
+@dataclass
+class RVEResult:
+    """An RVE sweep: one entry per rate (first axis), per fibre (second axis).
+
+    Per rate: ``gamma_dot`` (1/s), ``tau_RVE``, ``tau_fric`` (Pa), ``eta_RVE`` (Pa·s),
+    ``R_f``, ``f_move``, ``pressure_stats`` (see :data:`PRESSURE_STATS`), ``P_min``
+    (|P|_min, the −3σ value of the lower of the two signs, Pa), ``banded`` (|P|_min ≤
+    ΔP_req, the paper's criterion for shear banding), ``n_sliding``.
+    Per rate and fibre: ``U`` (velocity at the measurement, µm/s, (…, 2)),
+    ``displacement`` (µm, (…, 2)), ``sliding`` (x- and y-spring at F_s, (…, 2)),
+    ``moved`` (the x-spring reached F_s at some step), ``spring_force`` (force of the
+    springs on the fibre, µN per µm, (…, 2)), ``D_p``, ``D_s`` (x pressure and
+    skin-friction drag of the melt on the fibre, µN per µm).
+    """
+
+    setup: dict
+    law: dict
+    analysis: str
+    gamma_dot: np.ndarray
+    tau_RVE: np.ndarray
+    tau_fric: np.ndarray
+    eta_RVE: np.ndarray
+    R_f: np.ndarray
+    f_move: np.ndarray
+    n_sliding: np.ndarray
+    pressure_stats: np.ndarray
+    P_min: np.ndarray
+    banded: np.ndarray
+    U: np.ndarray
+    displacement: np.ndarray
+    sliding: np.ndarray
+    moved: np.ndarray
+    spring_force: np.ndarray
+    D_p: np.ndarray
+    D_s: np.ndarray
+    dP_req: float = float("nan")
+    mesh: dict = field(default_factory=dict)
+    provenance: dict = field(default_factory=dict)
+    wall_s: dict = field(default_factory=dict)
+
+    ARRAYS = ("gamma_dot", "tau_RVE", "tau_fric", "eta_RVE", "R_f", "f_move", "n_sliding", "pressure_stats", "P_min",
+              "banded", "U", "displacement", "sliding", "moved", "spring_force", "D_p", "D_s")
+    UNITS = {"gamma_dot": "1/s", "tau_RVE": "Pa", "tau_fric": "Pa", "eta_RVE": "Pa s", "R_f": "1", "f_move": "1",
+             "n_sliding": "1", "pressure_stats": "1, log10(Pa), log10(Pa) per sign", "P_min": "Pa", "banded": "bool",
+             "U": "um/s", "displacement": "um", "sliding": "bool", "moved": "bool", "spring_force": "uN/um",
+             "D_p": "uN/um", "D_s": "uN/um"}
+
+    def at(self, rate: float) -> dict:
+        """The per-rate scalars at the rate closest to ``rate`` (1/s)."""
+        i = int(np.argmin(np.abs(np.log(self.gamma_dot / rate))))
+        return {k: getattr(self, k)[i].item() for k in ("gamma_dot", "tau_RVE", "tau_fric", "eta_RVE", "R_f",
+                                                         "f_move", "n_sliding", "P_min", "banded")}
+
+    def last_to_move(self) -> list[tuple[int, float]]:
+        """Spring fibres in the order they first slide in x with rising rate: (fibre,
+        the first rate at which it slides), latest last; fibres that never slide get
+        rate inf."""
+        out = []
+        for k in self.setup["spring_fibres"]:
+            idx = np.nonzero(self.moved[:, k])[0]
+            out.append((k, float(self.gamma_dot[idx[0]]) if idx.size else math.inf))
+        return sorted(out, key=lambda kv: kv[1])
+
+    def save(self, path) -> None:
+        """Write to HDF5 atomically (one dataset per quantity with its unit; setup, law,
+        mesh, provenance and wall times as JSON attributes)."""
+        import h5py
+
+        from .io import atomic_path
+
+        with atomic_path(path) as tmp:
+            with h5py.File(tmp, "w") as h:
+                h.attrs["kind"] = "cfpeek.rve"
+                h.attrs["analysis"] = self.analysis
+                for k in ("setup", "law", "mesh", "provenance", "wall_s"):
+                    h.attrs[k] = json.dumps(getattr(self, k))
+                h.attrs["dP_req"] = self.dP_req
+                for k in self.ARRAYS:
+                    ds = h.create_dataset(k, data=np.asarray(getattr(self, k)))
+                    ds.attrs["unit"] = self.UNITS[k]
+
+    @classmethod
+    def load(cls, path) -> "RVEResult":
+        """Read a file written by :meth:`save` (h5py and numpy only)."""
+        import h5py
+
+        with h5py.File(path, "r") as h:
+            if h.attrs.get("kind") != "cfpeek.rve":
+                raise ValueError(f"{path} is not a cfpeek RVE result")
+            arrays = {k: h[k][()] for k in cls.ARRAYS}
+            meta = {k: json.loads(h.attrs[k]) for k in ("setup", "law", "mesh", "provenance", "wall_s")}
+            return cls(analysis=str(h.attrs["analysis"]), dP_req=float(h.attrs["dP_req"]), **meta, **arrays)
+
+
+def _resolve_law(law) -> MeltLaw:
+    if isinstance(law, MeltLaw):
+        return law
+    if isinstance(law, str):
+        from .calibration import peek_380C
+
+        return peek_380C(law)
+    raise TypeError(f"law must be a MeltLaw or one of 'cross', 'carreau-yasuda', 'maxwell', got {law!r}")
+
+
+def _mesh_spec(mesh):
+    from .mesh import MeshSpec
+
+    if mesh is None:
+        mesh = "coarse"
+    if isinstance(mesh, str):
+        if mesh not in MESH_PRESETS:
+            raise ValueError(f"unknown RVE mesh preset {mesh!r}; the presets are {sorted(MESH_PRESETS)}")
+        return mesh, MeshSpec(**MESH_PRESETS[mesh])
+    if isinstance(mesh, MeshSpec):
+        return "custom", mesh
+    raise TypeError(f"mesh must be a preset name {sorted(MESH_PRESETS)} or a MeshSpec, got {mesh!r}")
+
+
+class RVEModel:
+    """The RVE experiment on one packing.
+
+    Args:
+        setup: the :class:`RVESetup`.
+        law: a melt law or a shipped PEEK 380 °C law name ('maxwell', the paper's
+            linear PRF, is the default; 'cross', 'carreau-yasuda'); the stick/slip
+            solution needs a linear law (Newtonian or Maxwell).
+        mesh: a preset name (:data:`MESH_PRESETS`, default 'coarse') or a MeshSpec.
+        analysis: 'quasi-steady' (default) or 'transient'.
+        n_steps: time steps of the transient ramp (≥ 1).
+        comm: MPI communicator (default COMM_WORLD).
+    """
+
+    def __init__(self, setup: RVESetup | None = None, *, law="maxwell", mesh=None, analysis: str = "quasi-steady",
+                 n_steps: int = 20, comm=None):
+        if analysis not in ("quasi-steady", "transient"):
+            raise ValueError(f"analysis must be 'quasi-steady' or 'transient', got {analysis!r}")
+        if int(n_steps) < 1:
+            raise ValueError(f"n_steps must be ≥ 1, got {n_steps!r}")
+        self.setup = RVESetup() if setup is None else setup
+        self.law = _resolve_law(law)
+        if isinstance(self.law, GeneralizedNewtonian) and not self.law.is_newtonian:
+            raise TypeError(f"the RVE needs a linear melt law (Newtonian or Maxwell) for its exact stick/slip "
+                            f"solution; {type(self.law).__name__} is shear-thinning. Use law='maxwell' (the paper's "
+                            "linear PRF) or a Newtonian law")
+        self.analysis = analysis
+        self.n_steps = int(n_steps)
+        self.mesh_name, self.mesh_spec = _mesh_spec(mesh)
+        self.comm = comm
+        self._basis = None
+        self._M = None
+        self.mesh_info = {}
+        self.wall = {}
+
+    # ---------------------------------------------------------------------------------
+    def _columns(self):
+        st = self.setup
+        rot = st.rotation == "free"
+        free_cols = []
+        for k in st.free:
+            free_cols += [(k, 0), (k, 1)] + ([(k, 2)] if rot else [])
+        if st.loading == "platens":
+            driver = [(k, 0) for k in st.north]
+        else:
+            driver = ("G", 0, 1)
+        return driver, free_cols
+
+    def basis(self):
+        """Mesh, solver and the linear basis (built once)."""
+        if self._basis is not None:
+            return self._basis
+        from ._dolfinx import MPI
+        from .fibre_flow import FibreFlowSolver
+        from .mesh import mesh_cell
+
+        self.comm = self.comm or MPI.COMM_WORLD
+        t0 = time.perf_counter()
+        cm = mesh_cell(self.setup.cell, self.mesh_spec, comm=self.comm)
+        self.wall["mesh_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        solver = FibreFlowSolver(cm, self.law)
+        self.wall["setup_s"] = time.perf_counter() - t0
+        driver, free_cols = self._columns()
+        cols = [driver] + free_cols
+        b = solver.linear_basis(cols)
+        self.wall["basis_s"] = b.wall_s
+        self.mesh_info = dict(cm.info, dofs=solver.num_dofs, preset=self.mesh_name, spec=asdict(self.mesh_spec))
+        # M[i, j]: melt force on column i's unknown(s) when column j moves at unit rate
+        n = len(cols)
+        M = np.zeros((n, n))
+        for i, c in enumerate(cols):
+            members = [c] if isinstance(c, tuple) and len(c) == 2 else ([] if isinstance(c, tuple) else c)
+            for (k, d) in members:
+                M[i] += b.force[:, k, d]
+        self._M = M
+        self._cols = cols
+        self._basis = b
+        self._solver = solver
+        return b
+
+    # ---------------------------------------------------------------------------------
+    def _free_velocities(self, e, c0_eff, h_free, kappa=None, z_prev=None):
+        """Velocities of the free unknowns: melt force e·M_ff U + M_ff h + M_f0 c0_eff
+        balanced by the springs (rigid-plastic, or elastic-plastic with step stiffness
+        ``kappa`` and previous balance forces ``z_prev``)."""
+        st = self.setup
+        M = self._M
+        R = -e * M[1:, 1:]
+        b = -(M[1:, 1:] @ h_free) - M[1:, 0] * c0_eff
+        n = R.shape[0]
+        if n == 0:
+            return np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool)
+        if st.loading == "periodic":  # force-free fibres; a uniform translation is free
+            U = np.linalg.lstsq(R, -b, rcond=1e-12)[0]
+            U = U.reshape(len(st.free), -1)
+            U[:, :2] -= U[:, :2].mean(axis=0)
+            return U.ravel(), np.zeros(n), np.zeros(n, dtype=bool)
+        Fs = np.zeros(n)
+        dpf = 3 if st.rotation == "free" else 2
+        if st.springs:
+            Fs.reshape(-1, dpf)[:, :2] = st.F_s
+        sol = solve_threshold_springs(R, b, Fs, stiffness=kappa, previous=z_prev)
+        sliding = sol.sliding.copy()
+        if st.springs and st.F_s == 0:  # springs with no threshold: every fibre is free to move
+            sliding.reshape(-1, dpf)[:, :2] = True
+        return sol.U, sol.spring_force, sliding
+
+    def run(self, rates=DEFAULT_RATES, *, springs: bool | None = None, F_s: float | None = None,
+            analysis: str | None = None, n_steps: int | None = None, show_progress: bool = True) -> RVEResult:
+        """The sweep over ``rates`` (1/s, > 0).
+
+        ``springs``, ``F_s``, ``analysis`` and ``n_steps`` override the model's for this
+        sweep (and stay set): variants that reuse the mesh and the basis, which do not
+        depend on them.
+        """
+        from dataclasses import replace
+
+        from .progress import progress
+        from .provenance import provenance
+
+        if springs is not None or F_s is not None:
+            self.setup = replace(self.setup, springs=self.setup.springs if springs is None else bool(springs),
+                                 F_s=self.setup.F_s if F_s is None else F_s)
+        if analysis is not None:
+            if analysis not in ("quasi-steady", "transient"):
+                raise ValueError(f"analysis must be 'quasi-steady' or 'transient', got {analysis!r}")
+            self.analysis = analysis
+        if n_steps is not None:
+            if int(n_steps) < 1:
+                raise ValueError(f"n_steps must be ≥ 1, got {n_steps!r}")
+            self.n_steps = int(n_steps)
+
+        rates = np.sort(check_rates(np.atleast_1d(rates), "RVE shear rate"))
+        if np.any(rates <= 0):
+            raise ValueError(f"RVE shear rates must be positive, got {rates[rates <= 0][0]!r}")
+        t_all = time.perf_counter()
+        b = self.basis()
+        st = self.setup
+        nf = len(st.cell.fibres)
+        nr = rates.size
+        out = {k: np.zeros(nr) for k in ("tau_RVE", "tau_fric", "eta_RVE", "R_f", "f_move", "P_min")}
+        out["n_sliding"] = np.zeros(nr, dtype=int)
+        out["banded"] = np.zeros(nr, dtype=bool)
+        out["pressure_stats"] = np.zeros((nr, len(PRESSURE_STATS)))
+        for k in ("U", "displacement", "spring_force"):
+            out[k] = np.zeros((nr, nf, 2))
+        out["sliding"] = np.zeros((nr, nf, 2), dtype=bool)
+        out["moved"] = np.zeros((nr, nf), dtype=bool)
+        out["D_p"] = np.zeros((nr, nf))
+        out["D_s"] = np.zeros((nr, nf))
+        t0 = time.perf_counter()
+        for i, rate in enumerate(progress(rates, desc="RVE rates", comm=self.comm, enable=show_progress)):
+            self._one_rate(i, float(rate), out)
+        self.wall["rates_s"] = time.perf_counter() - t0
+        self.wall["total_s"] = time.perf_counter() - t_all
+        return RVEResult(setup=st.describe(), law=self.law.parameters(), analysis=self.analysis, gamma_dot=rates,
+                         dP_req=st.dP_req if st.loading == "platens" else float("nan"), mesh=self.mesh_info,
+                         provenance=provenance(self.comm, n_steps=self.n_steps if self.analysis == "transient" else 0),
+                         wall_s=dict(self.wall), **out)
+
+    def _one_rate(self, i: int, rate: float, out: dict) -> None:
+        st = self.setup
+        b = self._basis
+        cols = self._cols
+        n = len(cols)
+        eta_b = b.eta
+        c0 = rate * st.cell.Ly if st.loading == "platens" else rate  # driver: v_N (µm/s) or γ̇ (1/s)
+        law = self.law
+        memory = self.analysis == "transient" and isinstance(law, MultiModeMaxwell)
+        t_end = st.strain / rate
+        n_steps = self.n_steps if self.analysis == "transient" else 1
+        dt = t_end / n_steps
+        if memory:
+            eta_i = law.eta_modes
+            a, bb = law.step_coefficients(dt)
+            e = (law.eta_s + float(np.dot(eta_i, bb))) / eta_b
+            C = np.zeros((eta_i.size, n))
+        else:
+            e = law.eta0 / eta_b
+        disp = np.zeros(n)
+        moved = np.zeros(n - 1, dtype=bool)
+        kappa = st.F_s / st.spring_travel * dt if self.analysis == "transient" and st.F_s > 0 else None
+        z = np.zeros(n - 1)
+        for step in range(n_steps):
+            h = (eta_i / eta_b * a) @ C if memory else np.zeros(n)
+            U_f, s_f, sliding = self._free_velocities(e, e * c0 + h[0], h[1:], kappa, z if kappa else None)
+            z = -s_f  # balance forces (minus the spring forces), carried to the next step
+            c = np.concatenate([[c0], U_f])
+            ceff = e * c + h
+            if memory:
+                C = a[:, None] * C + bb[:, None] * c[None, :]
+            disp += c * dt
+            moved |= sliding
+        # everything at the measurement instant, from the effective column weights
+        w = ceff  # column weights in basis units
+        force = np.tensordot(w, b.force, axes=1)  # melt force on every fibre (n_f, 3)
+        fp = np.tensordot(w, b.force_pressure, axes=1)
+        fv = np.tensordot(w, b.force_viscous, axes=1)
+        nf = len(st.cell.fibres)
+        U = np.zeros((nf, 2))
+        D = np.zeros((nf, 2))
+        slide = np.zeros((nf, 2), dtype=bool)
+        mv = np.zeros(nf, dtype=bool)
+        spring = np.zeros((nf, 2))
+        dpf = 3 if st.rotation == "free" else 2
+        for j, (k, d) in enumerate(cols[1:]):
+            if d < 2:
+                U[k, d] = c[1 + j]
+                D[k, d] = disp[1 + j]
+                slide[k, d] = sliding[j]
+                spring[k, d] = -z[j]
+                if d == 0:
+                    mv[k] = moved[j]
+        if st.loading == "platens":
+            for k in st.north:
+                U[k, 0], D[k, 0] = c0, c0 * t_end
+            F_n4 = -sum(force[k, 0] for k in st.north)
+            if st.springs and st.north_springs:
+                F_n4 += len(st.north) * st.F_s
+                for k in st.north:
+                    slide[k, 0] = mv[k] = True
+                    spring[k, 0] = -st.F_s
+            tau = F_n4 / st.area * _TAU_UNIT
+            sf = st.spring_fibres
+            tau_fric = (-spring[sf, 0].sum() / st.area * _TAU_UNIT) if sf else 0.0
+            f_move = float(mv[sf].mean()) if sf else 0.0
+        else:
+            tau = float(np.dot(w, b.macro[:, 0, 1]))
+            tau_fric, f_move = 0.0, 0.0
+        out["tau_RVE"][i] = tau
+        out["eta_RVE"][i] = tau / rate
+        out["tau_fric"][i] = tau_fric
+        out["R_f"][i] = tau_fric / tau if tau != 0 else 0.0
+        out["f_move"][i] = f_move
+        out["n_sliding"][i] = int(mv.sum())
+        out["U"][i], out["displacement"][i], out["sliding"][i], out["moved"][i] = U, D, slide, mv
+        out["spring_force"][i] = spring
+        out["D_p"][i], out["D_s"][i] = fp[:, 0], fv[:, 0]
+        stats = self._pressure_stats(w)
+        out["pressure_stats"][i] = stats
+        p_min = []
+        for frac, m, s in (stats[0:3], stats[3:6]):
+            if frac > 0:
+                p_min.append(10.0 ** (m - 3 * s))
+        out["P_min"][i] = min(p_min) if p_min else 0.0
+        out["banded"][i] = bool(out["P_min"][i] <= st.dP_req) if st.loading == "platens" else False
+        stats_ok = all(math.isfinite(stats[j + 1]) and math.isfinite(stats[j + 2]) for j in (0, 3) if stats[j] > 0)
+        if not all(np.all(np.isfinite(v)) for v in (force, U, D)) or not stats_ok or not math.isfinite(tau):
+            from .stokes import ConvergenceError
+
+            raise ConvergenceError(f"RVE at {rate:g} 1/s: the solution is not finite")
+
+    def _pressure_stats(self, w) -> np.ndarray:
+        """Area-weighted statistics of log10 |P| over the positive and the negative melt
+        pressure (P in Pa), summed over the ranks."""
+        from ._dolfinx import MPI
+
+        b = self._basis
+        p = w @ b.pressure
+        wt = b.weights
+        out = []
+        tot = self.comm.allreduce(float(wt.sum()), op=MPI.SUM)
+        for sel in (p > 0, p < 0):
+            lw = wt[sel]
+            lp = np.log10(np.abs(p[sel]))
+            s0, s1, s2 = (self.comm.allreduce(float(v), op=MPI.SUM) for v in
+                          (lw.sum(), (lw * lp).sum(), (lw * lp * lp).sum()))
+            if s0 > 0:
+                mean = s1 / s0
+                std = math.sqrt(max(s2 / s0 - mean * mean, 0.0))
+            else:
+                mean = std = float("nan")
+            out += [s0 / tot, mean, std]
+        return np.array(out)
+
+    def close(self) -> None:
+        if self._basis is not None:
+            self._solver.destroy()
+            self._basis = None
+
+
+def run_rve(setup: RVESetup | None = None, *, law="maxwell", rates=DEFAULT_RATES, mesh=None,
+            analysis: str = "quasi-steady", n_steps: int = 20, comm=None, show_progress: bool = True) -> RVEResult:
+    """Build an :class:`RVEModel`, run the sweep, free the solver."""
+    model = RVEModel(setup, law=law, mesh=mesh, analysis=analysis, n_steps=n_steps, comm=comm)
+    try:
+        return model.run(rates, show_progress=show_progress)
+    finally:
+        model.close()

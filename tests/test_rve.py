@@ -1,0 +1,206 @@
+"""The RVE experiment: the paper's checks, the linear-basis shortcut against direct FE
+solves, extreme cases and bad input. Coarse meshes (the 'coarse' preset)."""
+
+
+import numpy as np
+import pytest
+
+from micro._dolfinx import MPI
+from micro.geometry import Fibre, GeometryError, PeriodicCell, two_fibre_cell
+from micro.melt import Newtonian
+from micro.rve import RVEModel, RVESetup, rve_cell
+
+COMM = MPI.COMM_WORLD
+RATES = np.logspace(-3, 3, 13)
+
+
+@pytest.fixture(scope="module")
+def model():
+    m = RVEModel(RVESetup(), mesh="coarse", comm=COMM)
+    m.basis()
+    yield m
+    m.close()
+
+
+@pytest.fixture(scope="module")
+def springs(model):
+    return model.run(RATES, springs=True, analysis="quasi-steady", show_progress=False)
+
+
+def test_drag_identities_on_every_fibre(model, springs):
+    r, st = springs, model.setup
+    free = st.free
+    D = r.D_p[:, free] + r.D_s[:, free]  # x melt drag on every free fibre
+    Fs = st.F_s
+    mv = r.sliding[:, free, 0]
+    assert mv.any() and (~mv).any()
+    np.testing.assert_allclose(np.abs(D[mv]), Fs, rtol=1e-6)  # moving: D = D_p + D_s = F_s
+    assert np.all(np.abs(D[~mv]) <= Fs * (1 + 1e-9))  # stuck: |D| ≤ F_s
+    # once moving, D_p and D_s have opposite signs (the paper's observation), on most fibres
+    opp = np.sign(r.D_p[:, free][mv]) != np.sign(r.D_s[:, free][mv])
+    assert opp.mean() > 0.5
+    # the springs balance the melt: spring force = −melt drag
+    np.testing.assert_allclose(r.spring_force[:, free, 0], -D, atol=1e-9 * Fs)
+
+
+def test_stress_partition_and_monotone_f_move(springs):
+    r = springs
+    assert np.all(r.tau_fric <= r.tau_RVE * (1 + 1e-12))
+    assert np.all(np.diff(r.f_move) >= 0)
+    assert r.R_f[0] > 0.99 and r.R_f[-1] < 0.05  # friction at low rates, melt at high rates
+    assert r.f_move[0] < 0.5 and r.f_move[-1] == 1.0
+    assert np.all(np.isfinite(r.pressure_stats))  # both signs present
+
+
+def test_without_springs_the_rve_is_newtonian_over_the_melts_newtonian_range(model):
+    r = model.run(RATES, springs=False, analysis="quasi-steady", show_progress=False)
+    slope = np.polyfit(np.log10(r.gamma_dot), np.log10(r.tau_RVE), 1)[0]
+    assert abs(slope - 1) < 0.02
+    assert np.all(r.tau_fric == 0) and np.all(r.f_move == 0)
+    # transient with the Maxwell memory: still Newtonian where the melt is (≤ 1 1/s)
+    t = model.run(RATES, springs=False, analysis="transient", n_steps=10, show_progress=False)
+    lo = t.gamma_dot <= 1.0
+    slope = np.polyfit(np.log10(t.gamma_dot[lo]), np.log10(t.tau_RVE[lo]), 1)[0]
+    assert abs(slope - 1) < 0.02
+    assert t.eta_RVE[-1] < 0.95 * r.eta_RVE[-1]  # the memory thins it at 1000 1/s
+
+
+def test_transient_converges_in_time_steps_and_has_the_paper_spring(model):
+    a = model.run([0.01, 4, 1000], springs=True, analysis="transient", n_steps=10, show_progress=False)
+    b = model.run([0.01, 4, 1000], springs=True, analysis="transient", n_steps=40, show_progress=False)
+    np.testing.assert_allclose(a.eta_RVE, b.eta_RVE, rtol=0.02)
+    st = model.setup
+    free = st.free
+    # the spring force never exceeds F_s, and a fibre that never slid moved less than its travel
+    assert np.all(np.abs(b.spring_force) <= st.F_s * (1 + 1e-9))
+    still = ~b.moved[:, free]
+    assert np.all(np.abs(b.displacement[:, free, 0][still]) <= st.spring_travel * (1 + 1e-6))
+
+
+def test_basis_matches_direct_fe_solves_with_springs_state(model, springs):
+    """The basis combination at one rate equals a direct FE solve with the fibres at the
+    velocities the spring solution found."""
+    r, st, s = springs, model.setup, model._solver
+    i = 6
+    U = r.U[i]
+    s.forms.set_relaxed()
+    s.solve(U, case="direct check")
+    f = s.forces()
+    np.testing.assert_allclose(f["pressure"][:, 0], r.D_p[i], atol=1e-9 * np.abs(r.D_p[i]).max())
+    np.testing.assert_allclose(f["viscous"][:, 0], r.D_s[i], atol=1e-6 * np.abs(r.D_s[i]).max())
+    s.reset()
+
+
+def test_maxwell_memory_through_the_basis_equals_fe_time_stepping():
+    """The transient's shortcut: a linear viscoelastic melt on a fixed configuration
+    responds to any fibre-velocity history as the viscous basis weighted by the mode
+    histories (exact for the discrete viscous operator). The FE time stepping, which
+    stores the mode stresses in DG1, agrees up to its own projection error, which falls
+    with the mesh size."""
+    from micro.calibration import peek_380C
+    from micro.fibre_flow import FibreFlowSolver
+    from micro.mesh import MeshSpec, mesh_cell
+
+    law = peek_380C("maxwell")
+    cell = two_fibre_cell(d_cl=0.05)
+    errs = []
+    for h in (0.3, 0.1):
+        s = FibreFlowSolver(mesh_cell(cell, MeshSpec(h, 0.02 * h / 0.3, 1.0), comm=COMM), law)
+        b = s.linear_basis([(1, 0), (1, 1)])
+        rng = np.random.default_rng(3)
+        dt = 0.5 * min(law.lam)
+        a, bb = law.step_coefficients(dt)
+        C = np.zeros((law.n_modes, 2))
+        s.reset()
+        s.forms.set_time_step(dt)
+        err = 0.0
+        for n in range(6):
+            c = rng.normal(size=2)
+            C = a[:, None] * C + bb[:, None] * c[None, :]
+            w = (law.eta_s * c + law.eta_modes @ C) / b.eta
+            pred = np.tensordot(w, b.force, axes=1)[:, :2]
+            s.solve([[0.0, 0.0], list(c)], case=f"step {n}")
+            fe = s.forces()["total"][:, :2]
+            err = max(err, np.abs(fe - pred).max() / np.abs(pred).max())
+            s.forms.update_history()
+        s.destroy()
+        errs.append(err)
+    assert errs[0] < 5e-3 and errs[1] < 0.75 * errs[0], errs
+
+
+def test_periodic_mode_pure_melt_and_a_single_fibre():
+    empty = PeriodicCell(4.0, 4.0, (), (True, True), 0.01)
+    r = RVEModel(RVESetup(cell=empty, loading="periodic", springs=False), law=Newtonian(421.0), mesh="coarse",
+                 comm=COMM).run([0.1, 10.0], show_progress=False)
+    np.testing.assert_allclose(r.eta_RVE, 421.0, rtol=1e-9)
+    one = PeriodicCell(6.0, 6.0, (Fibre(3.0, 3.0, 3.0),), (True, True), 0.01)
+    out = {}
+    for rot in ("prevented", "free"):
+        m = RVEModel(RVESetup(cell=one, loading="periodic", springs=False, rotation=rot), law=Newtonian(421.0),
+                     mesh="coarse", comm=COMM)
+        out[rot] = m.run([1.0, 100.0], show_progress=False).eta_RVE
+        m.close()
+    # a free fibre spins with the flow and stiffens the cell less than a held one
+    assert np.all(out["free"] < out["prevented"])
+    assert np.all(out["free"] > 421.0)
+    np.testing.assert_allclose(out["free"][0], out["free"][1], rtol=1e-9)  # Newtonian: rate-independent
+
+
+def test_extreme_thresholds_and_rates(model):
+    st = model.setup
+    rates = [1e-3, 2500.0]
+    none = model.run(rates, springs=True, F_s=0.0, analysis="quasi-steady", show_progress=False)
+    assert np.all(none.f_move == 1.0) and np.all(none.tau_fric == 0)
+    huge = model.run(rates, springs=True, F_s=1e9, show_progress=False)
+    np.testing.assert_array_equal(huge.U[:, st.free], 0.0)  # nothing moves but the North row
+    np.testing.assert_allclose(huge.f_move, len(st.north) / len(st.spring_fibres))
+    for r in (none, huge):
+        for k in r.ARRAYS:
+            v = np.asarray(getattr(r, k), dtype=float)
+            assert np.all(np.isfinite(v)), k
+    model.run(RATES, springs=True, F_s=0.01, show_progress=False)  # restore
+
+
+@pytest.mark.parametrize("vf", [0.30, 0.63])
+def test_packings_from_dilute_to_the_generators_maximum(vf):
+    cell = rve_cell(seed=1, volume_fraction=vf)
+    r = RVEModel(RVESetup(cell=cell), mesh="coarse", comm=COMM).run([0.01, 1000.0], show_progress=False)
+    assert np.all(np.isfinite(r.eta_RVE)) and np.all(r.eta_RVE > 0)
+    assert r.f_move[1] >= r.f_move[0]
+
+
+def test_bad_input_names_the_problem():
+    cell = rve_cell(seed=0)
+    with pytest.raises(ValueError, match="F_s"):
+        RVESetup(cell=cell, F_s=-0.01)
+    with pytest.raises(ValueError, match="strain"):
+        RVESetup(cell=cell, strain=0.0)
+    nonorth = PeriodicCell(20.0, 20.0, (Fibre(5.0, 2.7, 5.0), Fibre(12.0, 10.0, 5.0)), (True, False), 0.01)
+    with pytest.raises(GeometryError, match="no North fibres"):
+        RVESetup(cell=nonorth)
+    nosouth = PeriodicCell(20.0, 20.0, (Fibre(5.0, 17.3, 5.0), Fibre(12.0, 10.0, 5.0)), (True, False), 0.01)
+    with pytest.raises(GeometryError, match="no South fibres"):
+        RVESetup(cell=nosouth)
+    with pytest.raises(GeometryError, match="overlap|closer"):
+        PeriodicCell(20.0, 20.0, (Fibre(5.0, 2.7, 5.0), Fibre(8.0, 2.7, 5.0)), (True, False), 0.01)
+    with pytest.raises(ValueError, match="periodic"):
+        RVESetup(cell=cell, loading="periodic")
+    with pytest.raises(TypeError, match="linear melt law"):
+        RVEModel(RVESetup(cell=cell), law="cross")
+    m = RVEModel(RVESetup(cell=cell), mesh="coarse")
+    with pytest.raises(ValueError, match="positive"):
+        m.run([0.0, 1.0])
+    with pytest.raises(ValueError, match="preset"):
+        RVEModel(RVESetup(cell=cell), mesh="huge")
+
+
+def test_result_round_trip(tmp_path, springs):
+    from micro.rve import RVEResult
+
+    p = tmp_path / "rve.h5"
+    springs.save(p)
+    back = RVEResult.load(p)
+    for k in springs.ARRAYS:
+        np.testing.assert_array_equal(getattr(back, k), getattr(springs, k))
+    assert back.setup["spring_fibres"] == springs.setup["spring_fibres"]
+    assert back.last_to_move() == springs.last_to_move()
