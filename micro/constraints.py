@@ -284,14 +284,48 @@ class ConstraintMap:
     def create_reduced_vector(self) -> PETSc.Vec:
         return self.P.createVecRight()
 
+    def _lift_matrix(self) -> PETSc.Mat:
+        """The lifts E_kd as the columns of one sparse matrix (full × 3 n_fibres, column
+        3k + d, all columns owned by rank 0), so that every fibre force is one product."""
+        if getattr(self, "_Emat", None) is None:
+            n_owned = self._n_owned
+            rows, cols, vals = [], [], []
+            for (k, d), e in self.E.items():
+                a = e.array_r[:n_owned]
+                nz = np.nonzero(a)[0]
+                rows.append(nz)
+                cols.append(np.full(nz.size, 3 * k + d))
+                vals.append(a[nz])
+            rows = np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64)
+            cols = np.concatenate(cols) if cols else np.zeros(0, dtype=np.int64)
+            vals = np.concatenate(vals) if vals else np.zeros(0)
+            order = np.lexsort((cols, rows))
+            rows, cols, vals = rows[order], cols[order], vals[order]
+            indptr = np.zeros(n_owned + 1, dtype=PETSc.IntType)
+            np.add.at(indptr, rows + 1, 1)
+            indptr = np.cumsum(indptr).astype(PETSc.IntType)
+            nc = 3 * self.n_fibres
+            n_loc_cols = nc if self.comm.rank == 0 else 0
+            N = self.P.getSize()[0]
+            self._Emat = PETSc.Mat().createAIJ(size=((n_owned, N), (n_loc_cols, nc)),
+                                               csr=(indptr, cols.astype(PETSc.IntType), vals.astype(PETSc.ScalarType)),
+                                               comm=self.comm)
+            self._Emat.assemble()
+            self._Eout = self._Emat.createVecRight()
+        return self._Emat
+
     def fibre_forces(self, F: PETSc.Vec) -> np.ndarray:
         """E_kdᵀ F for every fibre: the force (d = 0, 1) and torque (d = 2) each fibre
         exerts on the melt (n_fibres × 3), in the residual's units (× length for the
-        torque)."""
-        out = np.empty((self.n_fibres, 3))
-        for (k, d), e in self.E.items():
-            out[k, d] = e.dot(F)
-        return out
+        torque). One sparse product, the result broadcast to every rank."""
+        if self.n_fibres == 0:
+            return np.empty((0, 3))
+        E = self._lift_matrix()
+        E.multTranspose(F, self._Eout)
+        out = self._Eout.array_r.copy() if self.comm.rank == 0 else None
+        if self.comm.size > 1:
+            out = self.comm.bcast(out, root=0)
+        return np.asarray(out).reshape(self.n_fibres, 3)
 
     def macro_reactions(self, F: PETSc.Vec) -> np.ndarray:
         """J_abᵀ F for every available (a, b): the reactions conjugate to the
@@ -303,6 +337,9 @@ class ConstraintMap:
         return out
 
     def destroy(self) -> None:
+        if getattr(self, "_Emat", None) is not None:
+            self._Emat.destroy()
+            self._Eout.destroy()
         self.P.destroy()
         for e in list(self.E.values()) + list(self.J.values()):
             e.destroy()

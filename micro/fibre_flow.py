@@ -363,9 +363,12 @@ class FibreFlowSolver:
         lifts = [self._lift(c) for c in columns]
         n_col = len(lifts)
         key = ("linear", self._dt_key())
+        stamps = [("lifts", time.perf_counter())]
         if key != self._key:
             self._factorise(fm.J)
+            self._ksp.setUp()
             self._key = key
+        stamps.append(("factorise", time.perf_counter()))
         A, P = self._A, self.cmap.P
         # pressure-drag operator: d(F_press)/dw, assembled once
         if getattr(self, "_Ap", None) is None:
@@ -390,7 +393,9 @@ class FibreFlowSolver:
             col.scale(-1.0)
             B.restoreDenseColumnVec(j, mode="w")
         B.assemble()
+        stamps.append(("pressure-drag matrix and right-hand sides", time.perf_counter()))
         self._ksp.matSolve(B, X)
+        stamps.append(("multiple-RHS solve", time.perf_counter()))
         reason = self._ksp.getConvergedReason()
         if reason < 0:
             raise ConvergenceError(f"linear basis: the multiple-right-hand-side solve failed (PETSc reason {reason})")
@@ -416,20 +421,25 @@ class FibreFlowSolver:
             fp[j] = -sc * self.cmap.fibre_forces(y)
             if pressure:
                 x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-                press[j] = fm.eta_ref * x.array_r[pmap]
+                with x.localForm() as lf:
+                    press[j] = fm.eta_ref * lf.array_r[pmap]
         for obj in [B, X, y, x] + lifts:
             obj.destroy()
+        stamps.append(("forces and pressures per column", time.perf_counter()))
         eta = fm.eta_ref * (float(fm._eta_eff.value) if fm.modes else 1.0)
         wall = time.perf_counter() - t0
-        log.info("linear basis: %d columns, %d dofs in %.2f s", n_col, self.num_dofs, wall)
+        self.basis_timings = {name: stamps[i][1] - (stamps[i - 1][1] if i else t0) for i, (name, _) in enumerate(stamps)}
+        log.info("linear basis: %d columns, %d dofs in %.2f s (%s)", n_col, self.num_dofs, wall,
+                 ", ".join(f"{k} {v:.2f} s" for k, v in self.basis_timings.items()))
         return LinearBasis(list(columns), eta, force, fp, force - fp, macro, press, self._pressure_weights(), wall)
 
     def _pressure_dofs(self):
         """The pressure space and the local indices (into the mixed vector) of the P1
         pressure dofs this rank owns."""
         if getattr(self, "_pdofs", None) is None:
-            Q, m = self.forms.W.sub(1).collapse()
-            m = np.asarray(m, dtype=np.int64)
+            from .constraints import _collapse_map
+
+            Q, m = _collapse_map(self.forms.W.sub(1))
             n_own = Q.dofmap.index_map.size_local
             self._pdofs = (Q, m[:n_own])
         return self._pdofs

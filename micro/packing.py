@@ -38,7 +38,7 @@ __all__ = ["nna_packing", "read_packing_csv", "write_packing_csv"]
 def nna_packing(*, Lx: float = 40.0, Ly: float = 40.0, volume_fraction: float = 0.60, d_mean: float = 5.2,
                 d_std: float = 0.25, clearance: float = 0.01, gap_mean: float = 0.15,
                 neighbours_per_fibre: int = 6, tries: int = 60, periodic=(True, False), edge_rows: bool = False,
-                edge_gap: float = 0.2, seed: int = 0) -> PeriodicCell:
+                edge_gap: float = 0.2, fill: str = "grow", seed: int = 0) -> PeriodicCell:
     """A random packing grown by nearest neighbours (see the module docstring).
 
     Args:
@@ -57,6 +57,12 @@ def nna_packing(*, Lx: float = 40.0, Ly: float = 40.0, volume_fraction: float = 
             packing from them: the rows the RVE's platens grip (needs a side that is not
             periodic in y).
         edge_gap: melt gap between an edge-row fibre and its side, µm.
+        fill: 'grow' (stop at the first fibre that reaches the target: the grown region
+            is denser than the target and the rest of the cell stays empty) or 'full'
+            (grow from every fibre in random order until nothing fits, with the gap
+            law's scale chosen by bisection as the largest that still reaches the
+            target, then remove random fibres, edge rows excepted, down to it: the
+            fibres fill the whole cell, ``gap_mean`` is then an outcome).
         seed: random seed.
 
     Raises:
@@ -71,120 +77,166 @@ def nna_packing(*, Lx: float = 40.0, Ly: float = 40.0, volume_fraction: float = 
         raise ValueError(f"volume_fraction must be in (0, 1), got {volume_fraction!r}")
     if not (math.isfinite(d_std) and d_std >= 0):
         raise ValueError(f"d_std must be ≥ 0, got {d_std!r}")
-    rng = np.random.default_rng(seed)
+    if fill not in ("grow", "full"):
+        raise ValueError(f"fill must be 'grow' or 'full', got {fill!r}")
     periodic = tuple(bool(p) for p in periodic)
 
-    def diameter():
-        if d_std == 0:
-            return d_mean
-        while True:
-            d = rng.normal(d_mean, d_std)
-            if abs(d - d_mean) <= 3 * d_std and d > 0:
-                return float(d)
+    def grow(gap_mean, to_target, random_front):
+        rng = np.random.default_rng(seed)
 
-    # spatial hash of placed fibres (centres in the cell), cell size ≥ the largest reach
-    dmax = d_mean + 3 * d_std
-    bucket = dmax + clearance + 4 * gap_mean
-    nbx, nby = max(1, int(Lx // bucket)), max(1, int(Ly // bucket))
-    bx, by = Lx / nbx, Ly / nby
-    grid: dict = {}
-    xs, ys, rs = [], [], []
+        def diameter():
+            if d_std == 0:
+                return d_mean
+            while True:
+                d = rng.normal(d_mean, d_std)
+                if abs(d - d_mean) <= 3 * d_std and d > 0:
+                    return float(d)
 
-    def cells_near(x, y):
-        i, j = int(x // bx), int(y // by)
-        for di in (-1, 0, 1):
-            for dj in (-1, 0, 1):
-                ii, jj = i + di, j + dj
-                if periodic[0]:
-                    ii %= nbx
-                if periodic[1]:
-                    jj %= nby
-                if 0 <= ii < nbx and 0 <= jj < nby:
-                    yield grid.get((ii, jj), ())
+        # spatial hash of placed fibres (centres in the cell), cell size ≥ the largest reach
+        dmax = d_mean + 3 * d_std
+        bucket = dmax + clearance + 4 * gap_mean
+        nbx, nby = max(1, int(Lx // bucket)), max(1, int(Ly // bucket))
+        bx, by = Lx / nbx, Ly / nby
+        grid: dict = {}
+        xs, ys, rs = [], [], []
 
-    def fits(x, y, r):
-        if not periodic[0] and (x - r < 0 or x + r > Lx):
-            return False
-        if not periodic[1] and (y - r < 0 or y + r > Ly):
-            return False
-        for bucket_list in cells_near(x, y):
-            for k in bucket_list:
-                dx = x - xs[k]
-                dy = y - ys[k]
-                if periodic[0]:
-                    dx -= Lx * round(dx / Lx)
-                if periodic[1]:
-                    dy -= Ly * round(dy / Ly)
-                if math.hypot(dx, dy) - r - rs[k] < clearance * (1 + 1e-9):
-                    return False
-        return True
+        def cells_near(x, y):
+            i, j = int(x // bx), int(y // by)
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    ii, jj = i + di, j + dj
+                    if periodic[0]:
+                        ii %= nbx
+                    if periodic[1]:
+                        jj %= nby
+                    if 0 <= ii < nbx and 0 <= jj < nby:
+                        yield grid.get((ii, jj), ())
 
-    def add(x, y, r):
-        k = len(xs)
-        xs.append(x)
-        ys.append(y)
-        rs.append(r)
-        grid.setdefault((int(x // bx) % nbx, int(y // by) % nby), []).append(k)
+        def fits(x, y, r):
+            if not periodic[0] and (x - r < 0 or x + r > Lx):
+                return False
+            if not periodic[1] and (y - r < 0 or y + r > Ly):
+                return False
+            for bucket_list in cells_near(x, y):
+                for k in bucket_list:
+                    dx = x - xs[k]
+                    dy = y - ys[k]
+                    if periodic[0]:
+                        dx -= Lx * round(dx / Lx)
+                    if periodic[1]:
+                        dy -= Ly * round(dy / Ly)
+                    if math.hypot(dx, dy) - r - rs[k] < clearance * (1 + 1e-9):
+                        return False
+            return True
+
+        def add(x, y, r):
+            k = len(xs)
+            xs.append(x)
+            ys.append(y)
+            rs.append(r)
+            grid.setdefault((int(x // bx) % nbx, int(y // by) % nby), []).append(k)
+
+        target_area = volume_fraction * Lx * Ly
+        area = 0.0
+        r0 = 0.5 * diameter()
+        x0 = rng.uniform(0, Lx) if periodic[0] else rng.uniform(r0, Lx - r0)
+        y0 = rng.uniform(0, Ly) if periodic[1] else rng.uniform(r0, Ly - r0)
+        if r0 * 2 >= min(Lx, Ly):
+            raise GeometryError(f"a fibre of diameter {2 * r0:.3g} µm does not fit in the {Lx:g} × {Ly:g} µm cell")
+        if edge_rows:
+            if periodic[1]:
+                raise ValueError("edge_rows needs a cell that is not periodic in y (South and North sides)")
+            if not (math.isfinite(edge_gap) and edge_gap > 0):
+                raise ValueError(f"edge_gap must be positive, got {edge_gap!r}")
+            for south in (True, False):
+                x, r = x0, r0
+                first = True
+                while True:
+                    y = edge_gap + r if south else Ly - edge_gap - r
+                    if not fits(x % Lx if periodic[0] else x, y, r):
+                        if first:
+                            raise GeometryError(f"no room for the {'South' if south else 'North'} edge row")
+                        break
+                    add(x % Lx if periodic[0] else x, y, r)
+                    area += math.pi * r * r
+                    first = False
+                    r_new = 0.5 * diameter()
+                    x = x + r + r_new + clearance + rng.exponential(gap_mean)
+                    r = r_new
+                    if not periodic[0] and x + r > Lx:
+                        break
+                r0 = 0.5 * diameter()
+        else:
+            add(x0, y0, r0)
+            area += math.pi * r0 * r0
+        n_edge = len(xs) if edge_rows else 0
+        for _pass in range(50 if to_target else 2):
+            added = 0
+            front = 0
+            queue = list(range(len(xs)))
+            while front < len(queue) and (area < target_area or not to_target):
+                if random_front:  # the next parent drawn from the fibres not yet grown round
+                    j = front + int(rng.integers(len(queue) - front))
+                    queue[front], queue[j] = queue[j], queue[front]
+                px, py, pr = xs[queue[front]], ys[queue[front]], rs[queue[front]]
+                for _ in range(neighbours_per_fibre):
+                    r = 0.5 * diameter()
+                    for _t in range(tries if to_target else min(tries, 15)):
+                        g = clearance + rng.exponential(gap_mean)
+                        a = rng.uniform(0, 2 * math.pi)
+                        x = px + (pr + r + g) * math.cos(a)
+                        y = py + (pr + r + g) * math.sin(a)
+                        if periodic[0]:
+                            x %= Lx
+                        if periodic[1]:
+                            y %= Ly
+                        if fits(x, y, r):
+                            add(x, y, r)
+                            queue.append(len(xs) - 1)
+                            area += math.pi * r * r
+                            added += 1
+                            break
+                    if to_target and area >= target_area:
+                        break
+                front += 1
+            if (to_target and area >= target_area) or added == 0:
+                break
+        return xs, ys, rs, n_edge, area
 
     target_area = volume_fraction * Lx * Ly
-    area = 0.0
-    r0 = 0.5 * diameter()
-    x0 = rng.uniform(0, Lx) if periodic[0] else rng.uniform(r0, Lx - r0)
-    y0 = rng.uniform(0, Ly) if periodic[1] else rng.uniform(r0, Ly - r0)
-    if r0 * 2 >= min(Lx, Ly):
-        raise GeometryError(f"a fibre of diameter {2 * r0:.3g} µm does not fit in the {Lx:g} × {Ly:g} µm cell")
-    if edge_rows:
-        if periodic[1]:
-            raise ValueError("edge_rows needs a cell that is not periodic in y (South and North sides)")
-        if not (math.isfinite(edge_gap) and edge_gap > 0):
-            raise ValueError(f"edge_gap must be positive, got {edge_gap!r}")
-        for south in (True, False):
-            x, r = x0, r0
-            first = True
-            while True:
-                y = edge_gap + r if south else Ly - edge_gap - r
-                if not fits(x % Lx if periodic[0] else x, y, r):
-                    if first:
-                        raise GeometryError(f"no room for the {'South' if south else 'North'} edge row")
-                    break
-                add(x % Lx if periodic[0] else x, y, r)
-                area += math.pi * r * r
-                first = False
-                r_new = 0.5 * diameter()
-                x = x + r + r_new + clearance + rng.exponential(gap_mean)
-                r = r_new
-                if not periodic[0] and x + r > Lx:
-                    break
-            r0 = 0.5 * diameter()
+    if fill == "grow":
+        xs, ys, rs, n_edge, area = grow(gap_mean, True, False)
     else:
-        add(x0, y0, r0)
-        area += math.pi * r0 * r0
-    for _pass in range(50):
-        added = 0
-        front = 0
-        while front < len(xs) and area < target_area:
-            px, py, pr = xs[front], ys[front], rs[front]
-            for _ in range(neighbours_per_fibre):
-                r = 0.5 * diameter()
-                for _t in range(tries):
-                    g = clearance + rng.exponential(gap_mean)
-                    a = rng.uniform(0, 2 * math.pi)
-                    x = px + (pr + r + g) * math.cos(a)
-                    y = py + (pr + r + g) * math.sin(a)
-                    if periodic[0]:
-                        x %= Lx
-                    if periodic[1]:
-                        y %= Ly
-                    if fits(x, y, r):
-                        add(x, y, r)
-                        area += math.pi * r * r
-                        added += 1
-                        break
-                if area >= target_area:
-                    break
-            front += 1
-        if area >= target_area or added == 0:
-            break
+        # grow to saturation from every fibre in random order; the gap law's scale sets the
+        # fraction a full cell reaches: take the largest scale that still reaches the
+        # target (bisection in log), then remove random interior fibres down to it
+        def full(gm):
+            return grow(gm, False, True)
+
+        lo, hi = 1e-3, 2.0
+        out_lo = full(lo)
+        if out_lo[4] < target_area:
+            vf = out_lo[4] / (Lx * Ly)
+            raise GeometryError(f"NNA packing reached a volume fraction of {vf:.3f}, not the {volume_fraction:.3f} "
+                                f"asked for (seed {seed}); lower the target or the clearance")
+        best = out_lo
+        for _ in range(8):
+            mid = math.sqrt(lo * hi)
+            out = full(mid)
+            if out[4] >= target_area:
+                lo, best = mid, out
+            else:
+                hi = mid
+        xs, ys, rs, n_edge, area = (list(v) if isinstance(v, list) else v for v in best)
+        rng = np.random.default_rng(seed + 7919)
+        order = [int(k) for k in rng.permutation(np.arange(n_edge, len(xs)))]
+        keep = np.ones(len(xs), dtype=bool)
+        for k in order:
+            a_k = math.pi * rs[k] ** 2
+            if area - a_k >= target_area:
+                keep[k] = False
+                area -= a_k
+        xs, ys, rs = ([v for v, kk in zip(arr, keep) if kk] for arr in (xs, ys, rs))
     vf = area / (Lx * Ly)
     if area < target_area:
         raise GeometryError(f"NNA packing reached a volume fraction of {vf:.3f}, not the {volume_fraction:.3f} asked for "

@@ -8,7 +8,7 @@ import numpy as np
 
 from .io import atomic_path
 
-__all__ = ["plot_melt_checks"]
+__all__ = ["plot_melt_checks", "plot_two_fibre", "plot_rve"]
 
 _COLOURS = {"cross": "C0", "carreau-yasuda": "C2", "maxwell": "C3"}
 _LABELS = {"cross": "Cross", "carreau-yasuda": "Carreau-Yasuda", "maxwell": "4-mode linear (PRF)"}
@@ -124,3 +124,130 @@ def plot_two_fibre(results: dict, path, path_curves: dict | None = None) -> Path
         fig.savefig(tmp, dpi=120, format=Path(path).suffix.lstrip(".") or "png")
     plt.close(fig)
     return Path(path)
+
+
+def _save(fig, path, dpi=120) -> Path:
+    import matplotlib.pyplot as plt
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png")
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_rve(springs, path, *, no_springs=None, table=None, eta_melt=None, drag_fibres=None,
+             inset_rates=(0.01, 0.5, 1000.0)) -> list[Path]:
+    """The RVE figures (Fig. 8a, b, 9, 11 and 12 equivalents) from
+    :class:`~micro.rve.RVEResult` objects; writes ``path`` (curves) and
+    ``<stem>_deformed.png`` (the deformed RVE at ``inset_rates``, moving fibres hatched).
+
+    Args:
+        springs: the sweep with springs; ``no_springs``: without (optional).
+        table: a :class:`~micro.table.RheologyTable` for the spread over arrangements
+            and η_y,max / τ_y,max (optional).
+        eta_melt: callable γ̇ → melt viscosity (Pa·s), drawn for comparison (optional).
+        drag_fibres: the fibres whose drag Fig. 11 shows (default: the last to move and
+            one that moves near 0.5 1/s).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+
+    path = Path(path)
+    r = springs
+    g = r.gamma_dot
+    fig, axs = plt.subplots(2, 3, figsize=(16, 9))
+    a, b, c, d, e, f = axs.ravel()
+    a.loglog(g, r.eta_RVE, "C3o-", ms=4, label="RVE with springs")
+    if no_springs is not None:
+        a.loglog(no_springs.gamma_dot, no_springs.eta_RVE, "C0s--", ms=4, label="RVE without springs")
+    if eta_melt is not None:
+        a.loglog(g, eta_melt(g), "k-", lw=0.8, label="PEEK melt")
+    if table is not None:
+        sel = [int(np.argmin(abs(np.log(table.gamma_dot / x)))) for x in (0.01, 1000.0)]
+        a.errorbar(table.gamma_dot[sel], table.eta_RVE[sel],
+                   yerr=[table.eta_RVE[sel] * (1 - 10 ** -table.log_eta_std[sel]),
+                         table.eta_RVE[sel] * (10 ** table.log_eta_std[sel] - 1)],
+                   fmt="none", ecolor="k", capsize=4, label=f"±1σ of log η over {table.n_runs} arrangements")
+        if np.isfinite(table.tau_y_max):
+            a.loglog(g, table.tau_y_max / g, "g:", label="η_y,max = τ_y,max/γ̇")
+            b.axhline(table.tau_y_max, color="g", ls=":", label=f"τ_y,max = {table.tau_y_max:.3g} Pa")
+    a.set_title("(8a) η_RVE at 5 % strain")
+    a.set_ylabel("viscosity (Pa·s)")
+    b.loglog(g, r.tau_RVE, "C3o-", ms=4, label="τ_RVE")
+    b.loglog(g, np.maximum(r.tau_fric, 1e-30), "C7o--", ms=4, mfc="none", label="τ_fric")
+    if no_springs is not None:
+        b.loglog(no_springs.gamma_dot, no_springs.tau_RVE, "C0s--", ms=4, label="τ_RVE without springs")
+    b.set_title("(8b) stresses at 5 % strain")
+    b.set_ylabel("stress (Pa)")
+    c.semilogx(g, r.f_move, "m^-", label="f_move")
+    c.semilogx(g, r.R_f, "bs-", label="R_f = τ_fric/τ_RVE")
+    c.set_ylim(-0.02, 1.05)
+    c.set_title("(9) fibres that move, friction share")
+    # Fig. 11: drag on two fibres
+    if drag_fibres is None:
+        order = r.last_to_move()
+        mid = min(order, key=lambda kv: abs(np.log(kv[1] / 0.5)) if np.isfinite(kv[1]) else np.inf)
+        drag_fibres = [mid[0], order[-1][0]]
+    Fs = r.setup["F_s"]
+    for k, col in zip(drag_fibres, ("C1", "C2")):
+        d.semilogx(g, r.D_p[:, k], "-", color=col, label=f"fibre {k}: D_p (pressure)")
+        d.semilogx(g, r.D_s[:, k], "--", color=col, label=f"fibre {k}: D_s (skin friction)")
+        d.semilogx(g, r.D_p[:, k] + r.D_s[:, k], ":", color=col, lw=2, label=f"fibre {k}: D")
+    d.axhline(Fs, color="k", lw=0.8, label="F_s")
+    d.axhline(-Fs, color="k", lw=0.8)
+    d.set_yscale("symlog", linthresh=Fs / 10)
+    d.set_title("(11) x drag on two fibres")
+    d.set_ylabel("force (µN per µm)")
+    # Fig. 12: pressure statistics
+    ps = r.pressure_stats
+    for j, col, lab in ((1, "r", "positive"), (4, "b", "negative")):
+        m, s = ps[:, j], ps[:, j + 1]
+        e.errorbar(g, 10 ** m, yerr=[10 ** m - 10 ** (m - 3 * s), 10 ** (m + 3 * s) - 10 ** m], fmt="o-", color=col,
+                   ms=4, capsize=3, label=f"{lab} P: 10^mean(log|P|), ±3σ")
+    e.axhline(r.dP_req, color="g", label=f"ΔP_req = {r.dP_req / 1e3:.2f} kPa")
+    e.set_xscale("log")
+    e.set_yscale("log")
+    e.set_title("(12) melt pressure at 5 % strain")
+    e.set_ylabel("|P| (Pa)")
+    f.semilogx(g, ps[:, 0], "r.-", label="area fraction, P > 0")
+    f.semilogx(g, r.banded.astype(float), "k^:", label="banded (|P|_min ≤ ΔP_req)")
+    f.set_title("pressure sign, banding criterion")
+    for ax in axs.ravel():
+        ax.set_xlabel("strain rate γ̇_RVE (1/s)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"RVE, {r.analysis}, {r.setup['cell']['n_fibres']} fibres, {r.mesh.get('triangles', '?')} triangles")
+    fig.tight_layout()
+    out = [_save(fig, path)]
+
+    # the deformed RVE (Fig. 9 insets)
+    fibres = np.asarray(r.setup["cell"]["fibres_um"])
+    Lx, Ly = r.setup["cell"]["Lx_um"], r.setup["cell"]["Ly_um"]
+    north, south = set(r.setup["north"]), set(r.setup["south"])
+    fig, axs = plt.subplots(1, len(inset_rates), figsize=(5 * len(inset_rates), 5.2))
+    for ax, rate in zip(np.atleast_1d(axs), inset_rates):
+        i = int(np.argmin(abs(np.log(g / rate))))
+        for k, (x, y, dk) in enumerate(fibres):
+            ux, uy = r.displacement[i, k]
+            for sx in (-Lx, 0.0, Lx):
+                cx = (x + ux) % Lx + sx
+                if cx + dk / 2 < 0 or cx - dk / 2 > Lx:
+                    continue
+                col = "0.55" if k in south else ("C0" if k in north else "w")
+                ax.add_patch(Circle((cx, y + uy), dk / 2, fc=col, ec="k", lw=0.6,
+                                    hatch="////" if r.moved[i, k] and k not in north else None))
+                if sx == 0.0 and k in drag_fibres:
+                    ax.text(cx, y + uy, str(k), ha="center", va="center", fontsize=8, color="C3")
+        ax.set_xlim(0, Lx)
+        ax.set_ylim(0, Ly)
+        ax.set_aspect("equal")
+        ax.set_title(f"γ̇ = {g[i]:g} 1/s: f_move = {r.f_move[i]:.2f}")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.suptitle("deformed RVE at 5 % strain (hatched: moved; blue: North, grey: South)")
+    fig.tight_layout()
+    out.append(_save(fig, path.with_name(path.stem + "_deformed.png")))
+    return out

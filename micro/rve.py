@@ -41,6 +41,7 @@ Units: µm, µm/s, 1/s, µN per µm of fibre (the paper's; t = 1 µm nominal thi
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import math
@@ -53,7 +54,7 @@ from .friction import solve_threshold_springs
 from .geometry import GeometryError, PeriodicCell
 from .melt import GeneralizedNewtonian, MeltLaw, MultiModeMaxwell, check_rates
 
-__all__ = ["RVESetup", "RVEResult", "RVEModel", "run_rve", "rve_cell", "MESH_PRESETS", "DEFAULT_RATES",
+__all__ = ["RVESetup", "RVEResult", "RVEModel", "run_rve", "run_arrangements", "rve_cell", "MESH_PRESETS", "DEFAULT_RATES",
            "PRESSURE_STATS"]
 
 log = logging.getLogger(__name__)
@@ -80,14 +81,22 @@ PRESSURE_STATS = ("frac_pos", "mean_log_pos", "std_log_pos", "frac_neg", "mean_l
 _TAU_UNIT = 1e6  # µN per µm / µm → Pa
 
 
-def rve_cell(seed: int = 0, **kw) -> PeriodicCell:
-    """The default RVE packing: 40 × 40 µm, NNA, ≈ 60 %, mean diameter 5.2 µm, East/West
-    periodic, with a South and a North row of fibres for the platens to grip
-    (:func:`~micro.packing.nna_packing` with ``edge_rows=True``)."""
+@functools.lru_cache(maxsize=32)
+def _rve_cell(seed, items):
     from .packing import nna_packing
 
+    return nna_packing(seed=seed, **dict(items))
+
+
+def rve_cell(seed: int = 0, **kw) -> PeriodicCell:
+    """The default RVE packing: 40 × 40 µm, NNA, ≈ 60 %, mean diameter 5.2 µm, East/West
+    periodic, with a South and a North row of fibres for the platens to grip, grown to
+    fill the whole cell (:func:`~micro.packing.nna_packing` with ``edge_rows=True``,
+    ``fill='full'``; other keywords are passed on). Cached: the same arguments give the
+    same (immutable) cell."""
     kw.setdefault("edge_rows", True)
-    return nna_packing(seed=seed, **kw)
+    kw.setdefault("fill", "full")
+    return _rve_cell(int(seed), tuple(sorted(kw.items())))
 
 
 @dataclass(frozen=True)
@@ -204,7 +213,6 @@ class RVESetup:
     def describe(self) -> dict:
         d = {k: v for k, v in asdict(self).items() if k != "cell"}
         d["cell"] = self.cell.describe()
-        d["fibres"] = [[f.x, f.y, f.d] for f in self.cell.fibres]
         d["north"], d["south"] = (self.north, self.south) if self.loading == "platens" else ([], [])
         d["spring_fibres"] = self.spring_fibres
         return d
@@ -618,3 +626,90 @@ def run_rve(setup: RVESetup | None = None, *, law="maxwell", rates=DEFAULT_RATES
         return model.run(rates, show_progress=show_progress)
     finally:
         model.close()
+
+
+def _inputs_key(setup: RVESetup, law: MeltLaw, mesh, rates, analysis: str, n_steps: int) -> str:
+    """A digest of every input of one arrangement's sweep and the library version."""
+    import hashlib
+
+    from . import __version__
+
+    name, spec = _mesh_spec(mesh)
+    blob = json.dumps({"setup": setup.describe(), "law": law.parameters(), "mesh": asdict(spec),
+                       "rates": [float(r) for r in np.atleast_1d(rates)], "analysis": analysis,
+                       "n_steps": int(n_steps) if analysis == "transient" else 0, "version": __version__},
+                      sort_keys=True, default=float)
+    return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, analysis: str = "quasi-steady",
+                     n_steps: int = 20, setup_kw: dict | None = None, out_dir=None, group_size: int | None = None,
+                     comm=None, show_progress: bool = True):
+    """The sweep for several packings (one per seed, :func:`rve_cell`), split over MPI.
+
+    The ranks of ``comm`` form groups of ``group_size`` (default: all ranks in one
+    group, which then splits each mesh); the groups take the seeds in turn. With
+    ``out_dir``, every arrangement is written as it completes (``rve_seed<N>.h5``,
+    atomically) with a digest of its inputs, and a later call with the same inputs loads
+    it instead of computing it again: an interrupted run resumes from the arrangements
+    it finished.
+
+    Returns:
+        (results, info): the :class:`RVEResult` per seed (in the order given, on every
+        rank) and {'computed': seeds, 'loaded': seeds}.
+    """
+    from pathlib import Path
+
+    from ._dolfinx import MPI
+
+    comm = comm or MPI.COMM_WORLD
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("no seeds given")
+    gs = comm.size if group_size is None else int(group_size)
+    if gs < 1 or comm.size % gs:
+        raise ValueError(f"group_size must divide the {comm.size} ranks, got {group_size!r}")
+    n_groups = comm.size // gs
+    colour = comm.rank // gs
+    sub = comm.Split(colour, comm.rank)
+    law_obj = _resolve_law(law)
+    out_dir = Path(out_dir) if out_dir is not None else None
+    mine = {}
+    computed, loaded = [], []
+    try:
+        for seed in seeds[colour::n_groups]:
+            setup = RVESetup(cell=rve_cell(seed), seed=seed, **(setup_kw or {}))
+            key = _inputs_key(setup, law_obj, mesh, rates, analysis, n_steps)
+            path = out_dir / f"rve_seed{seed}.h5" if out_dir is not None else None
+            if path is not None and path.is_file():
+                try:
+                    old = RVEResult.load(path)
+                except (OSError, ValueError, KeyError):
+                    old = None
+                if old is not None and old.provenance.get("inputs_key") == key:
+                    mine[seed] = old
+                    loaded.append(seed)
+                    log.info("arrangement %d: loaded from %s", seed, path)
+                    continue
+            model = RVEModel(setup, law=law_obj, mesh=mesh, analysis=analysis, n_steps=n_steps, comm=sub)
+            try:
+                res = model.run(rates, show_progress=show_progress)
+            finally:
+                model.close()
+            res.provenance["inputs_key"] = key
+            res.provenance["group"] = {"groups": n_groups, "ranks_per_group": gs}
+            if path is not None and sub.rank == 0:
+                res.save(path)
+            mine[seed] = res
+            computed.append(seed)
+    finally:
+        sub.Free()
+    # every group's rank 0 holds its results: share them with every rank
+    parts = comm.allgather((mine if comm.rank % gs == 0 else {}, computed if comm.rank % gs == 0 else [],
+                            loaded if comm.rank % gs == 0 else []))
+    allres, info = {}, {"computed": [], "loaded": []}
+    for m, c, lo in parts:
+        allres.update(m)
+        info["computed"] += c
+        info["loaded"] += lo
+    return [allres[s] for s in seeds], info

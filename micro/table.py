@@ -115,7 +115,7 @@ class RheologyTable:
                 raise TableError("a rheology table needs RVE runs with springs in the platens loading")
         prov = {"runs": [dict(seed=r.setup.get("seed"), analysis=r.analysis, mesh=r.mesh, law=r.law, wall_s=r.wall_s,
                               provenance=r.provenance, F_s=r.setup.get("F_s"), strain=r.setup.get("strain"),
-                              n_fibres=len(r.setup.get("fibres", [])), spring_fibres=len(r.setup["spring_fibres"]))
+                              n_fibres=r.setup["cell"]["n_fibres"], spring_fibres=len(r.setup["spring_fibres"]))
                          for r in results]}
         seeds = [r.setup.get("seed", -1) if r.setup.get("seed") is not None else -1 for r in results]
         return cls(gamma_dot=g, eta_runs=[r.eta_RVE for r in results], tau_runs=[r.tau_RVE for r in results],

@@ -87,6 +87,54 @@ def test_constraint_machinery_on_two_ranks(mpiexec):
     """The homogenisation, force-driven-fibre and packing tests, whose assertions are
     tight closed-form or balance checks, pass unchanged with the mesh split over two
     ranks."""
-    files = [str(ROOT / "tests" / f) for f in ("test_periodic_homogenisation.py", "test_fibre_flow.py", "test_packing.py")]
+    files = [str(ROOT / "tests" / f) for f in ("test_periodic_homogenisation.py", "test_fibre_flow.py", "test_packing.py", "test_rve.py")]
     p = run_cmd([mpiexec, "-n", "2", sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *files])
     assert p.stdout.count(" passed") == 2  # one summary line per rank
+
+
+@pytest.mark.mpi
+def test_rve_example_same_table_on_two_ranks(tmp_path, mpiexec):
+    """examples/rve.py --quick (two arrangements, coarse): the same RVE results and the
+    same rheology table with the mesh split over two ranks."""
+    from micro.rve import RVEResult
+    from micro.table import RheologyTable
+
+    ex = str(ROOT / "examples" / "rve.py")
+    p = run_cmd([sys.executable, ex, "--quick", "--out", str(tmp_path / "n1")])
+    run_cmd([mpiexec, "-n", "2", sys.executable, ex, "--quick", "--out", str(tmp_path / "n2")])
+    assert "tau_y,max" in p.stdout
+    for png in ("rve.png", "rve_deformed.png"):
+        assert (tmp_path / "n1" / png).stat().st_size > 20_000
+    names = sorted(q.name for q in (tmp_path / "n1").glob("*.h5"))
+    assert names == sorted(q.name for q in (tmp_path / "n2").glob("*.h5")) and "table.h5" in names
+    for name in names:
+        if name == "table.h5":
+            continue
+        a, b = RVEResult.load(tmp_path / "n1" / name), RVEResult.load(tmp_path / "n2" / name)
+        assert b.provenance["mpi_ranks"] == 2
+        for k in ("tau_RVE", "tau_fric", "eta_RVE", "D_p", "D_s", "pressure_stats"):
+            np.testing.assert_allclose(getattr(b, k), getattr(a, k), rtol=1e-7, atol=1e-12, err_msg=f"{name}.{k}")
+        for k in ("f_move", "sliding", "moved", "banded"):
+            np.testing.assert_array_equal(getattr(b, k), getattr(a, k), err_msg=f"{name}.{k}")
+    t1, t2 = RheologyTable.load(tmp_path / "n1" / "table.h5"), RheologyTable.load(tmp_path / "n2" / "table.h5")
+    np.testing.assert_allclose(t2.eta_law, t1.eta_law, rtol=1e-7)
+    assert t2.tau_y_max == pytest.approx(t1.tau_y_max, rel=1e-7)
+
+
+@pytest.mark.mpi
+def test_arrangements_split_over_rank_groups_give_the_serial_table(tmp_path, mpiexec):
+    """Two groups of one rank each take different arrangements; the table is the
+    serial one."""
+    code = ("import sys, numpy as np; from micro.rve import run_arrangements; from micro.table import RheologyTable; "
+            "res, info = run_arrangements([0, 1, 2], mesh='coarse', rates=np.logspace(-3, 3, 5), group_size=int(sys.argv[1]), "
+            "show_progress=False); t = RheologyTable.from_results(res); "
+            "from micro._dolfinx import MPI; MPI.COMM_WORLD.rank == 0 and t.save(sys.argv[2]); "
+            "MPI.COMM_WORLD.rank == 0 and print(sorted(info['computed']))")
+    serial = run_cmd([sys.executable, "-c", code, "1", str(tmp_path / "t1.h5")])
+    split = run_cmd([mpiexec, "-n", "2", sys.executable, "-c", code, "1", str(tmp_path / "t2.h5")])
+    assert "[0, 1, 2]" in serial.stdout and "[0, 1, 2]" in split.stdout
+    from micro.table import RheologyTable
+
+    a, b = RheologyTable.load(tmp_path / "t1.h5"), RheologyTable.load(tmp_path / "t2.h5")
+    for k in a.ARRAYS:
+        np.testing.assert_allclose(getattr(b, k), getattr(a, k), rtol=1e-9, err_msg=k)

@@ -43,9 +43,17 @@ def test_drag_identities_on_every_fibre(model, springs):
     np.testing.assert_allclose(r.spring_force[:, free, 0], -D, atol=1e-9 * Fs)
 
 
-def test_stress_partition_and_monotone_f_move(springs):
-    r = springs
-    assert np.all(r.tau_fric <= r.tau_RVE * (1 + 1e-12))
+def test_stress_partition_and_monotone_f_move(model, springs):
+    r, st = springs, model.setup
+    # the melt's forces on all fibres sum to zero (free North/South surfaces, periodic
+    # East/West), so τ_RVE − τ_fric is exactly the melt's drag on the fixed South row
+    south_drag = r.D_p[:, st.south].sum(axis=1) + r.D_s[:, st.south].sum(axis=1)
+    np.testing.assert_allclose(r.tau_RVE - r.tau_fric, south_drag / st.area * 1e6, rtol=1e-6,
+                               atol=1e-9 * r.tau_RVE.max())
+    # τ_fric ≤ τ_RVE up to that drag, which is slightly negative at the lowest rates
+    # (docs/rve.md): never more than 0.5 % of τ_RVE
+    assert np.all(r.tau_fric <= r.tau_RVE * (1 + 5e-3))
+    assert np.all(r.tau_fric[r.gamma_dot >= 1] <= r.tau_RVE[r.gamma_dot >= 1])
     assert np.all(np.diff(r.f_move) >= 0)
     assert r.R_f[0] > 0.99 and r.R_f[-1] < 0.05  # friction at low rates, melt at high rates
     assert r.f_move[0] < 0.5 and r.f_move[-1] == 1.0
@@ -87,7 +95,11 @@ def test_basis_matches_direct_fe_solves_with_springs_state(model, springs):
     s.solve(U, case="direct check")
     f = s.forces()
     np.testing.assert_allclose(f["pressure"][:, 0], r.D_p[i], atol=1e-9 * np.abs(r.D_p[i]).max())
-    np.testing.assert_allclose(f["viscous"][:, 0], r.D_s[i], atol=1e-6 * np.abs(r.D_s[i]).max())
+    # the viscous part as assembled from the residual form differs from (total − pressure)
+    # by the quadrature error of the curved elements (the Maxwell residual carries a DG1
+    # history term that raises its quadrature degree): ~1e-5 here
+    np.testing.assert_allclose(f["viscous"][:, 0], r.D_s[i], atol=1e-4 * np.abs(r.D_s[i]).max())
+    np.testing.assert_allclose(f["total"][:, 0], r.D_p[i] + r.D_s[i], atol=1e-9 * np.abs(r.D_s[i]).max())
     s.reset()
 
 
@@ -204,3 +216,21 @@ def test_result_round_trip(tmp_path, springs):
         np.testing.assert_array_equal(getattr(back, k), getattr(springs, k))
     assert back.setup["spring_fibres"] == springs.setup["spring_fibres"]
     assert back.last_to_move() == springs.last_to_move()
+
+
+def test_arrangements_are_written_as_they_finish_and_resumed(tmp_path):
+    from micro.rve import run_arrangements
+
+    rates = [0.01, 1.0, 1000.0]
+    res, info = run_arrangements([0, 1], mesh="coarse", rates=rates, out_dir=tmp_path, show_progress=False)
+    assert info == {"computed": [0, 1], "loaded": []}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rve_seed0.h5", "rve_seed1.h5"]  # no temporary left
+    (tmp_path / "rve_seed1.h5").unlink()  # as if interrupted before the second finished
+    again, info = run_arrangements([0, 1], mesh="coarse", rates=rates, out_dir=tmp_path, show_progress=False)
+    assert info == {"computed": [1], "loaded": [0]}
+    for a, b in zip(res, again):
+        np.testing.assert_allclose(b.eta_RVE, a.eta_RVE, rtol=1e-12)
+    # other inputs (another F_s) are not taken from the cache
+    _, info = run_arrangements([0], mesh="coarse", rates=rates, out_dir=tmp_path, setup_kw={"F_s": 0.02},
+                               show_progress=False)
+    assert info == {"computed": [0], "loaded": []}

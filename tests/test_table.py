@@ -1,0 +1,98 @@
+"""The rheology table: its rules on hand-made data, the file round trip, reading it
+without DOLFINx, and the errors for bad tables."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from micro.table import RheologyTable, TableError
+
+G = np.array([0.01, 0.1, 1.0, 10.0, 100.0])
+
+
+def _table(f_move=(0.2, 0.5, 0.9, 1.0, 1.0), R_f=(1.0, 0.99, 0.95, 0.5, 0.05), runs=1, noise=0.0):
+    tau = np.array([2e3, 4e3, 8e3, 2e4, 2e5])
+    rng = np.random.default_rng(0)
+    eta = np.array([tau / G * 10 ** (noise * rng.normal(size=G.size)) for _ in range(runs)])
+    return RheologyTable(gamma_dot=G, eta_runs=eta, tau_runs=eta * G, tau_fric_runs=eta * G * np.array(R_f),
+                         R_f_runs=[R_f] * runs, f_move_runs=[f_move] * runs, seeds=list(range(runs)))
+
+
+def test_rules_on_hand_made_data():
+    t = _table()
+    # f_move reaches 0.955 between 1 (0.9) and 10 (1.0) 1/s: 55 % of the way in log10
+    assert t.rate_y_max == pytest.approx(10 ** 0.55)
+    # τ interpolated log-log there: log10 τ = log10 8e3 + 0.55 (log10 2e4 − log10 8e3)
+    assert t.tau_y_max == pytest.approx(10 ** (np.log10(8e3) + 0.55 * np.log10(2e4 / 8e3)))
+    np.testing.assert_allclose(t.eta_y_max, t.tau_y_max / G)
+    # the law: η_y,max below the transition, η_RVE above
+    np.testing.assert_allclose(t.eta_law[:3], t.tau_y_max / G[:3])
+    np.testing.assert_allclose(t.eta_law[3:], t.eta_RVE[3:])
+    assert t.rate_yield_end == 1.0  # R_f ≥ 0.9 up to 1 1/s
+    np.testing.assert_allclose(t.tau_y[:3], [2e3, 4e3, 8e3])
+    assert np.all(np.isnan(t.tau_y[3:]))
+    assert np.all(t.log_eta_std == 0)  # one arrangement
+
+
+def test_spread_over_arrangements():
+    t = _table(runs=5, noise=0.1)
+    logs = np.log10(t.eta_runs)
+    np.testing.assert_allclose(t.log_eta_std, logs.std(axis=0, ddof=1))
+    np.testing.assert_allclose(t.eta_RVE, 10 ** logs.mean(axis=0))
+    assert np.all(t.log_eta_std > 0)
+
+
+def test_never_all_moving_gives_nan_and_says_so():
+    t = _table(f_move=(0.2, 0.3, 0.4, 0.5, 0.6))
+    assert np.isnan(t.rate_y_max) and np.isnan(t.tau_y_max)
+    np.testing.assert_allclose(t.eta_law, t.eta_RVE)  # the law falls back to the viscous branch
+
+
+def test_round_trip_and_reading_without_dolfinx(tmp_path):
+    t = _table(runs=3, noise=0.05)
+    p = tmp_path / "table.h5"
+    t.save(p)
+    back = RheologyTable.load(p)
+    for k in t.ARRAYS:
+        np.testing.assert_array_equal(getattr(back, k), getattr(t, k))
+    assert back.tau_y_max == t.tau_y_max
+    code = ("import sys; from micro.table import RheologyTable; t = RheologyTable.load(sys.argv[1]); "
+            "print(t.tau_y_max); assert 'dolfinx' not in sys.modules and 'petsc4py' not in sys.modules")
+    out = subprocess.run([sys.executable, "-c", code, str(p)], capture_output=True, text=True, check=True)
+    assert float(out.stdout) == pytest.approx(t.tau_y_max)
+    import h5py  # and the derived curves are there for any HDF5 reader
+
+    with h5py.File(p) as h:
+        np.testing.assert_allclose(h["derived/eta_law"][()], t.eta_law)
+        assert h["derived/eta_law"].attrs["unit"] == "Pa s"
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(gamma_dot=[0.1, 0.1, 1, 10, 100]), "increase strictly"),
+    (dict(gamma_dot=[-0.1, 0.2, 1, 10, 100]), "positive"),
+    (dict(eta_runs=[[1, 2, -3, 4, 5]]), "eta_runs must be positive"),
+    (dict(eta_runs=[[1, 2, np.nan, 4, 5]]), "not finite"),
+    (dict(eta_runs=[[1, 2, 3]]), "rates per run"),
+])
+def test_bad_tables_are_rejected_with_the_place(kw, match):
+    base = dict(gamma_dot=G, eta_runs=[[1.0] * 5], tau_runs=[G], tau_fric_runs=[G], R_f_runs=[[1.0] * 5],
+                f_move_runs=[[1.0] * 5], seeds=[0])
+    base.update(kw)
+    with pytest.raises(TableError, match=match):
+        RheologyTable(**base)
+
+
+def test_missing_or_foreign_file(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        RheologyTable.load(tmp_path / "nope.h5")
+    (tmp_path / "junk.h5").write_text("not hdf5")
+    with pytest.raises(TableError, match="not a readable HDF5"):
+        RheologyTable.load(tmp_path / "junk.h5")
+    import h5py
+
+    with h5py.File(tmp_path / "other.h5", "w") as h:
+        h.attrs["kind"] = "something else"
+    with pytest.raises(TableError, match="not a cfpeek rheology table"):
+        RheologyTable.load(tmp_path / "other.h5")
