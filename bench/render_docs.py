@@ -173,6 +173,141 @@ def two_fibre() -> str:
     return "\n".join(L)
 
 
+def _nearest(g, x):
+    import numpy as np
+
+    return int(np.argmin(np.abs(np.log(np.asarray(g) / x))))
+
+
+def rve() -> str:
+    """The RVE page: paper comparison, speed, mesh ladder; figures from the saved runs."""
+    import numpy as np
+
+    from micro.plots import plot_rve
+    from micro.rve import RVEResult
+    from micro.table import RheologyTable
+
+    sw = load("rve_sweep_paper")
+    folder = RES / "rve_paper"
+    if sw is None or not (folder / "table.h5").exists():
+        return ""
+    sw2, co, conv = load("rve_sweep_paper_np2"), load("rve_sweep_coarse"), load("rve_convergence")
+    qs = RVEResult.load(folder / "seed0_springs_qs.h5")
+    tr = RVEResult.load(folder / "seed0_springs_transient.h5")
+    ns = RVEResult.load(folder / "seed0_no_springs_qs.h5")
+    table = RheologyTable.load(folder / "table.h5")
+    from micro.calibration import peek_380C
+
+    law = peek_380C("maxwell")
+    plot_rve(qs, DOCS / "rve.png", no_springs=ns, table=table, eta_melt=lambda g: law.shear_viscosity(g, strain=0.05))
+    plot_rve(tr, DOCS / "rve_transient.png", no_springs=ns, table=table,
+             eta_melt=lambda g: law.shear_viscosity(g, strain=0.05))
+    g = qs.gamma_dot
+    i = {x: _nearest(g, x) for x in (0.001, 0.01, 0.5, 4.0, 10.0, 100.0, 1000.0)}
+    eta0 = law.eta0
+    L = ["# RVE: measured results", "",
+         "Measured by `.venv/bin/python bench/rve_sweep.py --preset paper` (packings of seeds 0-4, the paper's "
+         "mesh resolution), written to `bench/results/rve_sweep_paper.json` and `bench/results/rve_paper/*.h5`; "
+         "the mesh ladder by `.venv/bin/python bench/rve_convergence.py` (`bench/results/rve_convergence.json`). "
+         "This page and its figures are rendered from those files by `bench/render_docs.py`.", "",
+         f"Packing of seed 0: {qs.setup['cell']['n_fibres']} fibres (volume fraction "
+         f"{qs.setup['cell']['volume_fraction']:.3f}), {len(qs.setup['north'])} North, {len(qs.setup['south'])} South, "
+         f"{len(qs.setup['spring_fibres'])} with springs; {sw['triangles']} quadratic triangles, {sw['dofs']} dofs. "
+         f"Melt: the 4-mode linear PRF law (η₀ = {eta0:.1f} Pa·s); F_s = {qs.setup['F_s']} µN per µm; 5 % strain.", "",
+         "## Against the paper (seed 0 unless stated; quasi-steady, springs)", "",
+         "| quantity | paper | ours, quasi-steady | ours, transient (20 steps) |", "|---|---|---|---|"]
+
+    def row(label, paper, a, b="–"):
+        L.append(f"| {label} | {paper} | {a} | {b} |")
+
+    row("f_move at 0.01 1/s", "≈ 0.25 (≤ 0.25 below)", f"{qs.f_move[i[0.01]]:.3f}", f"{tr.f_move[i[0.01]]:.3f}")
+    row("f_move at 0.5 1/s", "≈ 0.63", f"{qs.f_move[i[0.5]]:.3f}", f"{tr.f_move[i[0.5]]:.3f}")
+    row("f_move at 4 1/s", "0.955 (by 2-4 1/s)", f"{qs.f_move[i[4.0]]:.3f}", f"{tr.f_move[i[4.0]]:.3f}")
+    row("f_move at 100 1/s", "1", f"{qs.f_move[i[100.0]]:.3f}", f"{tr.f_move[i[100.0]]:.3f}")
+    row("R_f at 0.5 1/s", "≈ 1", f"{qs.R_f[i[0.5]]:.3f}", f"{tr.R_f[i[0.5]]:.3f}")
+    row("R_f at 100 1/s", "≈ 0.025", f"{qs.R_f[i[100.0]]:.4f}", f"{tr.R_f[i[100.0]]:.4f}")
+    row("η_RVE/η_PEEK at 10 1/s (viscous regime)", "≈ 10", f"{qs.eta_RVE[i[10.0]] / eta0:.1f}",
+        f"{tr.eta_RVE[i[10.0]] / law.shear_viscosity(10.0, strain=0.05):.1f} (over η⁺ of the melt at 5 %)")
+    row("η_RVE/η_PEEK without springs", "Newtonian-like", f"{ns.eta_RVE[i[10.0]] / eta0:.1f} at every rate "
+        f"(slope of log τ: {np.polyfit(np.log10(g), np.log10(ns.tau_RVE), 1)[0]:.4f})")
+    row("τ_RVE at 100 1/s (Pa)", "≈ 5·10⁵", f"{qs.tau_RVE[i[100.0]]:.3g}", f"{tr.tau_RVE[i[100.0]]:.3g}")
+    row("η_RVE at 1000 1/s, transient/quasi-steady", "shear-thinning above 100", "1 (viscous limit)",
+        f"{tr.eta_RVE[i[1000.0]] / qs.eta_RVE[i[1000.0]]:.3f}")
+    row(f"τ_y,max over {table.n_runs} arrangements (Pa)", "τ_RVE at ≈ 4 1/s", f"{table.tau_y_max:.4g} at "
+        f"{table.rate_y_max:.3g} 1/s")
+    row("yield regime (R_f ≥ 0.9) up to", "≈ 0.5 1/s", f"{table.rate_yield_end:g} 1/s")
+    last = qs.last_to_move()[-2:]
+    fib = qs.setup["cell"]["fibres_um"]
+    row("last fibres to move (fibre: rate, height of centre)", "two in the bottom free row: at 10 and 100 1/s",
+        "; ".join(f"{k}: {rate:g} 1/s, y = {fib[k][1]:.1f} µm" for k, rate in last),
+        "; ".join(f"{k}: {rate:g} 1/s" for k, rate in tr.last_to_move()[-2:]))
+    row("σ of log10 η_RVE over 5 arrangements, 0.01 / 1000 1/s", "small (\"relatively insensitive\")",
+        f"{table.log_eta_std[i[0.01]]:.3f} / {table.log_eta_std[i[1000.0]]:.3f}")
+    row("ΔP_req = F_s/(d_avg t)", "1.92 kPa", f"{qs.dP_req / 1e3:.3f} kPa")
+    ps = qs.pressure_stats
+    row("melt pressure at 0.01 1/s: area fraction negative", "most of the RVE", f"{ps[i[0.01], 3]:.2f}",
+        f"{tr.pressure_stats[i[0.01], 3]:.2f}")
+    row("10^mean log10 |P| at 0.01 1/s, negative / positive (kPa)", "≈ 2 (negative)",
+        f"{10 ** ps[i[0.01], 4] / 1e3:.3g} / {10 ** ps[i[0.01], 1] / 1e3:.3g}")
+    row("10^mean log10 |P| at 4 1/s, positive (kPa)", "≈ 30 (mean pressure)", f"{10 ** ps[i[4.0], 1] / 1e3:.3g}",
+        f"{10 ** tr.pressure_stats[i[4.0], 1] / 1e3:.3g}")
+    row("±3σ band of log10 |P| at 4 1/s, positive (decades)", "range ≈ 700 kPa", f"{6 * ps[i[4.0], 2]:.1f}")
+    nb = g[~qs.banded]
+    row("banding criterion |P|_min > ΔP_req met from", "≈ 4 1/s", f"{nb[0]:g} 1/s" if nb.size else "never (see docs/rve.md)")
+    L += ["", "Figures (seed 0, quasi-steady; the transient in `rve_transient.png`): "
+          "![RVE](rve.png) ![deformed](rve_deformed.png)", ""]
+    L += ["## Rheology table over the arrangements", "",
+          "| γ̇ (1/s) | η_RVE (Pa·s), 10^mean | σ log10 η | R_f | f_move | η law (Pa·s) |", "|---|---|---|---|---|---|"]
+    for j, x in enumerate(table.gamma_dot):
+        L.append(f"| {x:.3g} | {table.eta_RVE[j]:.4g} | {table.log_eta_std[j]:.3f} | {table.R_f[j]:.3f} | "
+                 f"{table.f_move[j]:.3f} | {table.eta_law[j]:.4g} |")
+    L += ["", "Per arrangement (0.01 and 1000 1/s, quasi-steady):", "",
+          "| seed | fibres | vf | spring fibres | η at 0.01 (Pa·s) | η at 1000 (Pa·s) | f_move at 0.01 | wall (s) |",
+          "|---|---|---|---|---|---|---|---|"]
+    for a in sw["per_seed"]:
+        L.append(f"| {a['seed']} | {a['fibres']} | {a['volume_fraction']:.3f} | {a['spring_fibres']} | "
+                 f"{a['eta_0.01']:.4g} | {a['eta_1000']:.4g} | {a['f_move_0.01']:.3f} | {a['wall_s']:.1f} |")
+    L += ["", "## Speed and memory (this 2-core machine)", "",
+          "| what | measured | target |", "|---|---|---|"]
+    bp = sw.get("basis_parts_s", {})
+    L.append(f"| one arrangement, {sw['rates']} rates, springs, quasi-steady, paper mesh (mesh + set-up + basis + "
+             f"sweep), 1 rank | {sw['quasi_steady_sweep_s']:.1f} s = {sw['quasi_steady_over_floor']:.1f} × floor"
+             + (f"; 2 ranks {sw2['quasi_steady_sweep_s']:.1f} s" if sw2 else "") + " | ≤ 60 s |")
+    L.append(f"| the same, transient ({sw['transient_steps']} steps), from scratch | {sw['transient_from_scratch_s']:.1f} s"
+             f" (the steps on the basis: {sw['transient_sweep_on_basis_s']:.2f} s)" + (
+                 f"; 2 ranks {sw2['transient_from_scratch_s']:.1f} s" if sw2 else "") + " | ≤ 10 min |")
+    L.append(f"| floor: one assembly + LU (analysis and factorisation) of the reduced Stokes system | "
+             f"{sw['floor_s']:.1f} s" + (f"; 2 ranks {sw2['floor_s']:.1f} s" if sw2 else "") + " | – |")
+    L.append(f"| parts: mesh {sw['mesh_s']:.1f} s, FE set-up and constraints {sw['setup_s']:.1f} s, basis "
+             f"{sw['basis_s']:.1f} s (" + ", ".join(f"{k} {v:.1f} s" for k, v in bp.items()) + ") | | |")
+    L.append(f"| five arrangements at 0.01 and 1000 1/s, paper mesh | {sw['arrangements_two_rates_s']:.0f} s"
+             + (f"; 2 ranks {sw2['arrangements_two_rates_s']:.0f} s" if sw2 else "") + " | ≤ 2 min |")
+    if co:
+        L.append(f"| default (coarse) sweep, {co['rates']} rates, springs, from scratch | "
+                 f"{co['quasi_steady_sweep_s']:.1f} s ({co['triangles']} triangles) | ≤ 15 s |")
+    L.append(f"| peak memory, paper mesh | {sw['peak_rss_mb'] / 1024:.2f} GB | ≤ 8 GB |")
+    L += ["", f"The paper: {sw['paper_hours_per_rate'][0]} h (1000 1/s) to {sw['paper_hours_per_rate'][1]} h "
+          f"(0.001 1/s) per rate on {sw['paper_cores']} cores.", ""]
+    if conv:
+        L += ["## Error against run time (mesh ladder, seed 0)", "",
+              "Error against the paper-resolution mesh (the finest rung); wall time of the rung: meshing, set-up, "
+              "basis and three rates. Last columns: transient (20 steps) over quasi-steady on that mesh.", "",
+              "| mesh | triangles | dofs | wall (s) | η error 0.01 / 4 / 1000 | f_move 0.01 / 4 / 1000 | "
+              "transient/qs η, 0.01 / 4 / 1000 |", "|---|---|---|---|---|---|---|"]
+        for r in conv["levels"]:
+            L.append(f"| {r['level']} | {r['triangles']} | {r['dofs']} | {r['wall_s']:.1f} | "
+                     + " / ".join(f"{e:.2e}" for e in r["eta_rel_error"]) + " | "
+                     + " / ".join(f"{f:.3f}" for f in r["f_move"]) + " | "
+                     + " / ".join(f"{t:.4f}" for t in r["transient_over_qs"]) + " |")
+        st = conv["levels"][0]["eta_steps"]
+        if st:
+            L += ["", "Time-step ladder of the transient on the coarsest mesh, η_RVE at 0.01 / 4 / 1000 1/s: "
+                  + "; ".join(f"{n} steps: " + " / ".join(f"{v:.5g}" for v in vals) for n, vals in st.items())
+                  + "; 20 steps: " + " / ".join(f"{v:.5g}" for v in conv["levels"][0]["eta_transient"]) + ".", "",
+                  "![error against run time](rve_convergence.png)", ""]
+    return "\n".join(L)
+
+
 if __name__ == "__main__":
     import sys
 
@@ -180,7 +315,7 @@ if __name__ == "__main__":
     from micro.io import atomic_path
 
     DOCS.mkdir(parents=True, exist_ok=True)
-    for name, fn in (("melt", melt), ("two_fibre", two_fibre)):
+    for name, fn in (("melt", melt), ("two_fibre", two_fibre), ("rve", rve)):
         text = fn()
         if text:
             with atomic_path(DOCS / f"{name}.md") as tmp:

@@ -306,3 +306,13 @@ def peek_380C(kind: str = "cross") -> MeltLaw:
     if kind == "maxwell":
         return MultiModeMaxwell.from_viscosities(**PEEK_380C_MAXWELL)
     raise ValueError(f"unknown melt law {kind!r}; allowed: cross, carreau-yasuda, maxwell")
+
+
+def resolve_law(law) -> MeltLaw:
+    """A melt law, or the name of a shipped PEEK 380 °C law ('cross', 'carreau-yasuda',
+    'maxwell') turned into one."""
+    if isinstance(law, MeltLaw):
+        return law
+    if isinstance(law, str):
+        return peek_380C(law)
+    raise TypeError(f"law must be a MeltLaw or one of 'cross', 'carreau-yasuda', 'maxwell', got {law!r}")

@@ -340,7 +340,7 @@ class FibreFlowSolver:
             v.axpy(1.0, self.cmap.E[(int(k), int(d))])
         return v
 
-    def linear_basis(self, columns, *, pressure: bool = True) -> LinearBasis:
+    def linear_basis(self, columns, *, pressure: bool = True, block: int = 16) -> LinearBasis:
         """The melt's response to each column moving at unit rate with everything else at
         rest: a fibre unknown (k, d) at 1 µm/s (d = 2: 1 rad/s), a rigid group of them
         (a list), or ("G", a, b), a unit macroscopic velocity gradient (1/s).
@@ -348,83 +348,91 @@ class FibreFlowSolver:
         One factorisation and one multiple-right-hand-side solve (MUMPS solves all the
         columns together), then a few matrix-vector products per column. Needs a linear
         law at the current time step (Newtonian, or Maxwell relaxed or at a fixed step)
-        and no stress history: the state is reset first.
+        and no stress history: the state is reset first. ``block`` columns are solved
+        together (memory: two dense blocks of reduced-vector size).
         """
         if not self.forms.linear:
             raise TypeError("linear_basis() needs a linear law (Newtonian or Maxwell); use solve() and forces()")
-        import ufl
-        from dolfinx import fem
 
         t0 = time.perf_counter()
         comm = self.comm
         fm = self.forms
         for m in fm.modes:
             m["tau"].x.array[:] = 0.0
-        lifts = [self._lift(c) for c in columns]
-        n_col = len(lifts)
+        columns = list(columns)
+        n_col = len(columns)
         key = ("linear", self._dt_key())
-        stamps = [("lifts", time.perf_counter())]
+        stamps = [("start", time.perf_counter())]
         if key != self._key:
             self._factorise(fm.J)
             self._ksp.setUp()
             self._key = key
         stamps.append(("factorise", time.perf_counter()))
         A, P = self._A, self.cmap.P
-        # pressure-drag operator: d(F_press)/dw, assembled once
-        if getattr(self, "_Ap", None) is None:
-            dw = ufl.TrialFunction(fm.W)
-            self._Ap_form = fem.form(ufl.derivative(fm.press_ufl, fm.w, dw))
-            self._Ap = fem_petsc.create_matrix(self._Ap_form)
-        Ap = self._Ap
-        Ap.zeroEntries()
-        fem_petsc.assemble_matrix(Ap, self._Ap_form)
-        Ap.assemble()
-        # right-hand sides −Pᵀ A L_j, as one dense block
+        # the pressure drag E_kᵀ(A x_p): x_p is x with its velocity zeroed, so A x_p holds
+        # the pressure block −∫ p div v of the residual (Taylor–Hood Stokes has no
+        # pressure-pressure block), the skin-friction drag the rest
+        mask = self._pressure_mask()
         n_loc, n_red = P.getLocalSize()[1], P.getSize()[1]
-        B = PETSc.Mat().createDense(((n_loc, n_red), (None, n_col)), comm=comm)
-        B.setUp()
-        X = PETSc.Mat().createDense(((n_loc, n_red), (None, n_col)), comm=comm)
-        X.setUp()
-        y = self._full.duplicate()
-        for j, L in enumerate(lifts):
-            A.mult(L, y)
-            col = B.getDenseColumnVec(j, mode="w")
-            P.multTranspose(y, col)
-            col.scale(-1.0)
-            B.restoreDenseColumnVec(j, mode="w")
-        B.assemble()
-        stamps.append(("pressure-drag matrix and right-hand sides", time.perf_counter()))
-        self._ksp.matSolve(B, X)
-        stamps.append(("multiple-RHS solve", time.perf_counter()))
-        reason = self._ksp.getConvergedReason()
-        if reason < 0:
-            raise ConvergenceError(f"linear basis: the multiple-right-hand-side solve failed (PETSc reason {reason})")
         nf = self.n_fibres
         force = np.empty((n_col, nf, 3))
         fp = np.empty((n_col, nf, 3))
         macro = np.full((n_col, 2, 2), np.nan)
         Vp, pmap = self._pressure_dofs()
-        n_own_p = pmap.size
-        press = np.empty((n_col, n_own_p)) if pressure else np.empty((n_col, 0))
-        x = self._full.duplicate()
+        press = np.empty((n_col, pmap.size)) if pressure else np.empty((n_col, 0))
         cell = self.cmap.cell
         sc = self.force_scale
-        for j, L in enumerate(lifts):
-            col = X.getDenseColumnVec(j, mode="r")
-            P.mult(col, x)
-            X.restoreDenseColumnVec(j, mode="r")
-            x.axpy(1.0, L)
-            A.mult(x, y)
-            force[j] = -sc * self.cmap.fibre_forces(y)
-            macro[j] = fm.eta_ref * self.cmap.macro_reactions(y) / (cell.Lx * cell.Ly)
-            Ap.mult(x, y)
-            fp[j] = -sc * self.cmap.fibre_forces(y)
-            if pressure:
-                x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-                with x.localForm() as lf:
-                    press[j] = fm.eta_ref * lf.array_r[pmap]
-        for obj in [B, X, y, x] + lifts:
+        y = self._full.duplicate()
+        x = self._full.duplicate()
+        xp = self._full.duplicate()
+        t_rhs = t_solve = t_post = 0.0
+        # the columns in blocks: the dense right-hand sides and solutions of a block, not
+        # of all columns, are held at once (memory), and MUMPS solves each block together
+        for j0 in range(0, n_col, block):
+            cols_b = list(range(j0, min(n_col, j0 + block)))
+            ta = time.perf_counter()
+            lifts = [self._lift(columns[j]) for j in cols_b]
+            B = PETSc.Mat().createDense(((n_loc, n_red), (None, len(cols_b))), comm=comm)
+            B.setUp()
+            X = PETSc.Mat().createDense(((n_loc, n_red), (None, len(cols_b))), comm=comm)
+            X.setUp()
+            for jj, L in enumerate(lifts):
+                A.mult(L, y)
+                col = B.getDenseColumnVec(jj, mode="w")
+                P.multTranspose(y, col)
+                col.scale(-1.0)
+                B.restoreDenseColumnVec(jj, mode="w")
+            B.assemble()
+            tb = time.perf_counter()
+            self._ksp.matSolve(B, X)
+            reason = self._ksp.getConvergedReason()
+            if reason < 0:
+                raise ConvergenceError(f"linear basis: the multiple-right-hand-side solve failed (PETSc reason {reason})")
+            tc = time.perf_counter()
+            for jj, (j, L) in enumerate(zip(cols_b, lifts)):
+                col = X.getDenseColumnVec(jj, mode="r")
+                P.mult(col, x)
+                X.restoreDenseColumnVec(jj, mode="r")
+                x.axpy(1.0, L)
+                A.mult(x, y)
+                force[j] = -sc * self.cmap.fibre_forces(y)
+                macro[j] = fm.eta_ref * self.cmap.macro_reactions(y) / (cell.Lx * cell.Ly)
+                x.copy(xp)
+                xp.pointwiseMult(xp, mask)
+                A.mult(xp, y)
+                fp[j] = -sc * self.cmap.fibre_forces(y)
+                if pressure:
+                    x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+                    with x.localForm() as lf:
+                        press[j] = fm.eta_ref * lf.array_r[pmap]
+            for obj in [B, X] + lifts:
+                obj.destroy()
+            td = time.perf_counter()
+            t_rhs, t_solve, t_post = t_rhs + tb - ta, t_solve + tc - tb, t_post + td - tc
+        for obj in (y, x, xp):
             obj.destroy()
+        now = time.perf_counter()
+        stamps += [("right-hand sides", now - t_solve - t_post), ("multiple-RHS solve", now - t_post)]
         stamps.append(("forces and pressures per column", time.perf_counter()))
         eta = fm.eta_ref * (float(fm._eta_eff.value) if fm.modes else 1.0)
         wall = time.perf_counter() - t0
@@ -432,6 +440,19 @@ class FibreFlowSolver:
         log.info("linear basis: %d columns, %d dofs in %.2f s (%s)", n_col, self.num_dofs, wall,
                  ", ".join(f"{k} {v:.2f} s" for k, v in self.basis_timings.items()))
         return LinearBasis(list(columns), eta, force, fp, force - fp, macro, press, self._pressure_weights(), wall)
+
+    def _pressure_mask(self) -> PETSc.Vec:
+        """1 at the pressure dofs, 0 at the velocity dofs (a full vector)."""
+        if getattr(self, "_pmask", None) is None:
+            from .constraints import _collapse_map
+
+            _, m = _collapse_map(self.forms.W.sub(1))
+            v = self._full.duplicate()
+            with v.localForm() as lf:
+                lf.set(0.0)
+                lf.array[m] = 1.0
+            self._pmask = v
+        return self._pmask
 
     def _pressure_dofs(self):
         """The pressure space and the local indices (into the mixed vector) of the P1
@@ -517,8 +538,8 @@ class FibreFlowSolver:
     def destroy(self) -> None:
         for obj in (self._ksp, self._A, self._F, self._r, self._dxm, self._full):
             obj.destroy()
-        if getattr(self, "_Ap", None) is not None:
-            self._Ap.destroy()
+        if getattr(self, "_pmask", None) is not None:
+            self._pmask.destroy()
         if self._Ar is not None:
             self._Ar.destroy()
         self.cmap.destroy()

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Coulomb", "ThresholdSpring", "SpringSolution", "solve_threshold_springs"]
+__all__ = ["Coulomb", "ThresholdSpring", "SpringSolution", "solve_threshold_springs", "solve_threshold_springs_floating"]
 
 
 def _nonneg(name, v):
@@ -187,3 +187,56 @@ def solve_threshold_springs(R, b, F_s, *, stiffness=None, previous=None, rtol: f
         z[el] = z0[el] + kappa[el] * U[el]
     spring = -z  # force of the spring on the fibre: opposite to the balance force z
     return SpringSolution(U, spring, sliding & (Fs > 0), str(res.message))
+
+
+def solve_threshold_springs_floating(R, b, F_s, null, *, rtol: float = 1e-10) -> SpringSolution:
+    """Rigid-plastic threshold springs on unknowns whose resistance R is only positive
+    semi-definite: a fully periodic cell, where translating every fibre and the melt
+    together costs nothing (the rows of ``null`` span R's null space).
+
+    The velocities minimise ½UᵀRU + bᵀU + Σ F_s,i |U_i| as in
+    :func:`solve_threshold_springs`; along a free motion only the springs resist, so
+    the minimiser exists when they act on it, and at the minimum the spring forces
+    balance along it (S z = 0). Solved as the positive definite problem with
+    R + ε SᵀS (ε = 1e-8 of R's scale) for the stick/slip state, then exactly with R:
+    the stuck unknowns at rest, the sliding ones at their threshold.
+
+    Args:
+        R: (n, n) symmetric positive semi-definite resistance.
+        b: (n,) force offset; S b must vanish (no net load along a free motion).
+        F_s: thresholds (scalar or (n,)), ≥ 0.
+        null: (m, n) rows spanning the null space of R.
+
+    Raises:
+        ValueError: a net load along a free motion (no equilibrium), a null space that
+            is not R's.
+    """
+    R = 0.5 * (np.asarray(R, dtype=float) + np.asarray(R, dtype=float).T)
+    b = np.asarray(b, dtype=float).ravel()
+    n = b.size
+    Fs = np.broadcast_to(np.asarray(F_s, dtype=float), (n,)).copy()
+    S = np.linalg.qr(np.atleast_2d(np.asarray(null, dtype=float)).T)[0].T  # orthonormal rows
+    scale_R = np.abs(R).max()
+    if np.abs(R @ S.T).max() > 1e-8 * scale_R * np.sqrt(n):
+        raise ValueError("the given null space is not the null space of R")
+    scale_b = max(np.abs(b).max(), Fs.max(), 1e-300)
+    if np.abs(S @ b).max() > 1e-8 * scale_b * np.sqrt(n):
+        raise ValueError(f"a net load of {np.abs(S @ b).max():.3e} along a free rigid motion: no equilibrium")
+    if not np.any(Fs > 0):
+        U = np.linalg.lstsq(R, -b, rcond=1e-12)[0]
+        return SpringSolution(U - S.T @ (S @ U), np.zeros(n), np.zeros(n, dtype=bool), "no springs")
+    eps = 1e-8 * np.linalg.eigvalsh(R).max()
+    first = solve_threshold_springs(R + eps * S.T @ S, b, Fs, rtol=rtol)
+    sliding = first.sliding | (Fs == 0)
+    stuck = ~sliding
+    U = np.zeros(n)
+    z = np.where(stuck, 0.0, -first.spring_force)
+    move = np.nonzero(sliding)[0]
+    if stuck.any():
+        U[move] = np.linalg.solve(R[np.ix_(move, move)], -(b[move] + z[move]))
+    else:  # everything slides: the translation is fixed by the balance of the springs alone
+        U = np.linalg.lstsq(R, -(b + z), rcond=1e-12)[0]
+        U -= S.T @ (S @ U)
+        U += S.T @ (S @ first.U)
+    z[stuck] = -(R @ U + b)[stuck]  # the stuck springs carry exactly what the melt leaves
+    return SpringSolution(U, -z, sliding & (Fs > 0), "regularised stick/slip state, exact re-solve")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_path", "write_json", "read_commented_csv"]
+__all__ = ["atomic_path", "write_json", "read_commented_csv", "write_h5_record", "read_h5_record"]
 
 
 @contextmanager
@@ -75,3 +75,38 @@ def read_commented_csv(path, what: str = "data") -> tuple[list[str], list[list[s
             else:
                 rows.append(next(csv.reader([s])))
     return comments, rows
+
+
+def write_h5_record(path, kind: str, *, arrays: dict, units: dict, meta: dict, attrs: dict | None = None) -> None:
+    """One result as HDF5, atomically: a dataset per array with its unit, ``meta`` as
+    JSON attributes, ``attrs`` as plain attributes, and ``kind`` naming the record."""
+    import h5py
+
+    with atomic_path(path) as tmp:
+        with h5py.File(tmp, "w") as h:
+            h.attrs["kind"] = kind
+            for k, v in (attrs or {}).items():
+                h.attrs[k] = v
+            for k, v in meta.items():
+                h.attrs[k] = json.dumps(v, default=float)
+            for k, v in arrays.items():
+                ds = h.create_dataset(k, data=np.asarray(v))
+                ds.attrs["unit"] = units[k]
+
+
+def read_h5_record(path, kind: str, *, arrays, meta, attrs=()) -> dict:
+    """Read what :func:`write_h5_record` wrote: {name: value} for the ``arrays``, the
+    JSON ``meta`` and the plain ``attrs``. Raises ValueError if the file holds another
+    kind of record, FileNotFoundError if there is no file."""
+    import h5py
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist")
+    with h5py.File(path, "r") as h:
+        if h.attrs.get("kind") != kind:
+            raise ValueError(f"{path} is not a {kind} record (kind={h.attrs.get('kind')!r})")
+        out = {k: h[k][()] for k in arrays}
+        out.update({k: json.loads(h.attrs[k]) for k in meta})
+        out.update({k: h.attrs[k] for k in attrs})
+    return out

@@ -15,9 +15,13 @@ Loading modes (``RVESetup.loading``):
   τ_RVE = F_x(n4)/(L_x t), γ̇_RVE = u̇_x(n4)/L_y, η_RVE = τ_RVE/γ̇_RVE.
 * ``"periodic"`` (homogenisation): the cell periodic in x and y, driven by the
   macroscopic shear Ḡ = [[0, γ̇], [0, 0]] (u_x = γ̇ y + periodic fluctuation), every fibre
-  force-free, rotation prevented or torque-free; η = Σ_xy/γ̇ from the control-node
-  reactions. Springs are not available in this mode (the spring frame of a fully
-  periodic cell is not defined by the paper; see docs/rve.md).
+  force-free or on springs, rotation prevented or torque-free; η = Σ_xy/γ̇ from the
+  control-node reactions. A spring resists a fibre's motion relative to the affine shear
+  at its centre; the cell's free translation is whatever balances the spring forces
+  (:func:`~micro.friction.solve_threshold_springs_floating`); the springs are
+  rigid-plastic in both analyses. The macro stress is the one that does the cell's
+  work, Σ_xy γ̇ L_x L_y t = P_melt + P_springs (the control-node reaction less the power
+  the springs' anchors put in); τ_fric = P_springs/(γ̇ L_x L_y t), their share.
 
 Analyses (``analysis``):
 
@@ -50,7 +54,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .friction import solve_threshold_springs
+from .calibration import resolve_law
+from .friction import solve_threshold_springs, solve_threshold_springs_floating
 from .geometry import GeometryError, PeriodicCell
 from .melt import GeneralizedNewtonian, MeltLaw, MultiModeMaxwell, check_rates
 
@@ -163,9 +168,6 @@ class RVESetup:
         else:
             if cell.periodic != (True, True):
                 raise ValueError(f"the periodic loading needs a cell periodic in x and y, got periodic={cell.periodic}")
-            if self.springs and self.F_s > 0 and cell.fibres:
-                raise ValueError("springs are not available in the fully periodic loading (no frame to anchor them "
-                                 "in); use springs=False or loading='platens'")
 
     @property
     def north(self) -> list[int]:
@@ -190,8 +192,10 @@ class RVESetup:
     def spring_fibres(self) -> list[int]:
         """Fibres with springs (the paper's 44 of 54): the free ones, and the North ones
         if ``north_springs``; empty without springs."""
-        if not self.springs or self.loading == "periodic":
+        if not self.springs:
             return []
+        if self.loading == "periodic":
+            return self.free
         return sorted(self.free + (self.north if self.north_springs else []))
 
     @property
@@ -281,45 +285,25 @@ class RVEResult:
             out.append((k, float(self.gamma_dot[idx[0]]) if idx.size else math.inf))
         return sorted(out, key=lambda kv: kv[1])
 
+    META = ("setup", "law", "mesh", "provenance", "wall_s")
+
     def save(self, path) -> None:
         """Write to HDF5 atomically (one dataset per quantity with its unit; setup, law,
         mesh, provenance and wall times as JSON attributes)."""
-        import h5py
+        from .io import write_h5_record
 
-        from .io import atomic_path
-
-        with atomic_path(path) as tmp:
-            with h5py.File(tmp, "w") as h:
-                h.attrs["kind"] = "cfpeek.rve"
-                h.attrs["analysis"] = self.analysis
-                for k in ("setup", "law", "mesh", "provenance", "wall_s"):
-                    h.attrs[k] = json.dumps(getattr(self, k))
-                h.attrs["dP_req"] = self.dP_req
-                for k in self.ARRAYS:
-                    ds = h.create_dataset(k, data=np.asarray(getattr(self, k)))
-                    ds.attrs["unit"] = self.UNITS[k]
+        write_h5_record(path, "cfpeek.rve", arrays={k: getattr(self, k) for k in self.ARRAYS}, units=self.UNITS,
+                        meta={k: getattr(self, k) for k in self.META},
+                        attrs={"analysis": self.analysis, "dP_req": self.dP_req})
 
     @classmethod
     def load(cls, path) -> "RVEResult":
         """Read a file written by :meth:`save` (h5py and numpy only)."""
-        import h5py
+        from .io import read_h5_record
 
-        with h5py.File(path, "r") as h:
-            if h.attrs.get("kind") != "cfpeek.rve":
-                raise ValueError(f"{path} is not a cfpeek RVE result")
-            arrays = {k: h[k][()] for k in cls.ARRAYS}
-            meta = {k: json.loads(h.attrs[k]) for k in ("setup", "law", "mesh", "provenance", "wall_s")}
-            return cls(analysis=str(h.attrs["analysis"]), dP_req=float(h.attrs["dP_req"]), **meta, **arrays)
-
-
-def _resolve_law(law) -> MeltLaw:
-    if isinstance(law, MeltLaw):
-        return law
-    if isinstance(law, str):
-        from .calibration import peek_380C
-
-        return peek_380C(law)
-    raise TypeError(f"law must be a MeltLaw or one of 'cross', 'carreau-yasuda', 'maxwell', got {law!r}")
+        d = read_h5_record(path, "cfpeek.rve", arrays=cls.ARRAYS, meta=cls.META, attrs=("analysis", "dP_req"))
+        d["analysis"], d["dP_req"] = str(d["analysis"]), float(d["dP_req"])
+        return cls(**d)
 
 
 def _mesh_spec(mesh):
@@ -357,7 +341,7 @@ class RVEModel:
         if int(n_steps) < 1:
             raise ValueError(f"n_steps must be ≥ 1, got {n_steps!r}")
         self.setup = RVESetup() if setup is None else setup
-        self.law = _resolve_law(law)
+        self.law = resolve_law(law)
         if isinstance(self.law, GeneralizedNewtonian) and not self.law.is_newtonian:
             raise TypeError(f"the RVE needs a linear melt law (Newtonian or Maxwell) for its exact stick/slip "
                             f"solution; {type(self.law).__name__} is shear-thinning. Use law='maxwell' (the paper's "
@@ -418,10 +402,23 @@ class RVEModel:
         return b
 
     # ---------------------------------------------------------------------------------
-    def _free_velocities(self, e, c0_eff, h_free, kappa=None, z_prev=None):
+    def _frame(self, rate: float) -> np.ndarray:
+        """Velocity of the frame the springs are anchored in, per free unknown: zero for
+        the platens; the affine shear γ̇ y_k at each fibre's centre for the periodic
+        loading (µm/s)."""
+        st = self.setup
+        a = np.zeros(len(self._cols) - 1)
+        if st.loading == "periodic":
+            for j, (k, d) in enumerate(self._cols[1:]):
+                if d == 0:
+                    a[j] = rate * st.cell.fibres[k].y
+        return a
+
+    def _free_velocities(self, e, c0_eff, h_free, kappa=None, z_prev=None, frame=None):
         """Velocities of the free unknowns: melt force e·M_ff U + M_ff h + M_f0 c0_eff
         balanced by the springs (rigid-plastic, or elastic-plastic with step stiffness
-        ``kappa`` and previous balance forces ``z_prev``)."""
+        ``kappa`` and previous balance forces ``z_prev``), which resist the motion
+        relative to ``frame``."""
         st = self.setup
         M = self._M
         R = -e * M[1:, 1:]
@@ -429,15 +426,20 @@ class RVEModel:
         n = R.shape[0]
         if n == 0:
             return np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool)
-        if st.loading == "periodic":  # force-free fibres; a uniform translation is free
-            U = np.linalg.lstsq(R, -b, rcond=1e-12)[0]
-            U = U.reshape(len(st.free), -1)
-            U[:, :2] -= U[:, :2].mean(axis=0)
-            return U.ravel(), np.zeros(n), np.zeros(n, dtype=bool)
         Fs = np.zeros(n)
         dpf = 3 if st.rotation == "free" else 2
         if st.springs:
             Fs.reshape(-1, dpf)[:, :2] = st.F_s
+        if st.loading == "periodic":
+            S = np.zeros((2, n))  # the free motions: every fibre translating with the melt
+            S[0, 0::dpf] = S[1, 1::dpf] = 1.0
+            if not np.any(Fs > 0):  # force-free fibres; the uniform translation removed
+                U = np.linalg.lstsq(R, -b, rcond=1e-12)[0]
+                U -= S.T @ (S @ U) / len(st.free)
+                return U, np.zeros(n), np.zeros(n, dtype=bool)
+            a = np.zeros(n) if frame is None else frame
+            sol = solve_threshold_springs_floating(R, b + R @ a, Fs, S)  # springs resist U − a (rigid-plastic)
+            return sol.U + a, sol.spring_force, sol.sliding
         sol = solve_threshold_springs(R, b, Fs, stiffness=kappa, previous=z_prev)
         sliding = sol.sliding.copy()
         if st.springs and st.F_s == 0:  # springs with no threshold: every fibre is free to move
@@ -473,7 +475,7 @@ class RVEModel:
         if np.any(rates <= 0):
             raise ValueError(f"RVE shear rates must be positive, got {rates[rates <= 0][0]!r}")
         t_all = time.perf_counter()
-        b = self.basis()
+        self.basis()
         st = self.setup
         nf = len(st.cell.fibres)
         nr = rates.size
@@ -519,10 +521,13 @@ class RVEModel:
         disp = np.zeros(n)
         moved = np.zeros(n - 1, dtype=bool)
         kappa = st.F_s / st.spring_travel * dt if self.analysis == "transient" and st.F_s > 0 else None
+        frame = self._frame(rate)
+        if st.loading == "periodic":
+            kappa = None  # rigid-plastic springs in the periodic loading (see the module docstring)
         z = np.zeros(n - 1)
         for step in range(n_steps):
             h = (eta_i / eta_b * a) @ C if memory else np.zeros(n)
-            U_f, s_f, sliding = self._free_velocities(e, e * c0 + h[0], h[1:], kappa, z if kappa else None)
+            U_f, s_f, sliding = self._free_velocities(e, e * c0 + h[0], h[1:], kappa, z if kappa else None, frame)
             z = -s_f  # balance forces (minus the spring forces), carried to the next step
             c = np.concatenate([[c0], U_f])
             ceff = e * c + h
@@ -541,7 +546,6 @@ class RVEModel:
         slide = np.zeros((nf, 2), dtype=bool)
         mv = np.zeros(nf, dtype=bool)
         spring = np.zeros((nf, 2))
-        dpf = 3 if st.rotation == "free" else 2
         for j, (k, d) in enumerate(cols[1:]):
             if d < 2:
                 U[k, d] = c[1 + j]
@@ -564,8 +568,15 @@ class RVEModel:
             tau_fric = (-spring[sf, 0].sum() / st.area * _TAU_UNIT) if sf else 0.0
             f_move = float(mv[sf].mean()) if sf else 0.0
         else:
-            tau = float(np.dot(w, b.macro[:, 0, 1]))
-            tau_fric, f_move = 0.0, 0.0
+            # the macro stress that does the cell's work, Σ_xy γ̇ A = P_melt + P_springs: the
+            # control nodes' reaction, less the power the springs' anchors (moving with
+            # the affine shear) put in; the springs' share is their own dissipation
+            vol = rate * st.cell.Lx * st.cell.Ly * st.thickness
+            tau = float(np.dot(w, b.macro[:, 0, 1])) - float(np.dot(z, frame)) / vol * _TAU_UNIT
+            p_springs = float(np.dot(z, c[1:] - frame))
+            tau_fric = p_springs / vol * _TAU_UNIT
+            sf = st.spring_fibres
+            f_move = float(mv[sf].mean()) if sf else 0.0
         out["tau_RVE"][i] = tau
         out["eta_RVE"][i] = tau / rate
         out["tau_fric"][i] = tau_fric
@@ -672,7 +683,7 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
     n_groups = comm.size // gs
     colour = comm.rank // gs
     sub = comm.Split(colour, comm.rank)
-    law_obj = _resolve_law(law)
+    law_obj = resolve_law(law)
     out_dir = Path(out_dir) if out_dir is not None else None
     mine = {}
     computed, loaded = [], []

@@ -33,7 +33,6 @@ only if the FE forces on the two fibres balance, as they must in a periodic cell
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import time
@@ -41,8 +40,9 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .calibration import resolve_law
 from .friction import Coulomb, ThresholdSpring
-from .melt import MeltLaw, check_rates
+from .melt import check_rates
 
 __all__ = ["TwoFibreSetup", "TwoFibreResult", "TwoFibreModel", "DEFAULT_RATES", "DEFAULT_MESH", "run_two_fibre",
            "no_polymer_path"]
@@ -159,45 +159,23 @@ class TwoFibreResult:
     def save(self, path) -> None:
         """Write to HDF5 (atomically): one dataset per quantity with its unit, the
         setup, law, mesh and provenance as JSON attributes."""
-        import h5py
+        from .io import write_h5_record
 
-        from .io import atomic_path
-
-        with atomic_path(path) as tmp:
-            with h5py.File(tmp, "w") as h:
-                h.attrs["kind"] = "cfpeek.two_fibre"
-                h.attrs["analysis"] = self.analysis
-                h.attrs["setup"] = json.dumps(asdict(self.setup))
-                h.attrs["law"] = json.dumps(self.law)
-                h.attrs["mesh"] = json.dumps(self.mesh)
-                h.attrs["provenance"] = json.dumps(self.provenance)
-                h.attrs["wall_s"] = self.wall_s
-                for k in self.ARRAYS:
-                    ds = h.create_dataset(k, data=np.asarray(getattr(self, k)))
-                    ds.attrs["unit"] = self.UNITS[k]
+        write_h5_record(path, "cfpeek.two_fibre", arrays={k: getattr(self, k) for k in self.ARRAYS}, units=self.UNITS,
+                        meta={"setup": asdict(self.setup), "law": self.law, "mesh": self.mesh,
+                              "provenance": self.provenance},
+                        attrs={"analysis": self.analysis, "wall_s": self.wall_s})
 
     @classmethod
     def load(cls, path) -> "TwoFibreResult":
         """Read a file written by :meth:`save` (h5py and numpy only)."""
-        import h5py
+        from .io import read_h5_record
 
-        with h5py.File(path, "r") as h:
-            if h.attrs.get("kind") != "cfpeek.two_fibre":
-                raise ValueError(f"{path} is not a cfpeek two-fibre result")
-            arrays = {k: h[k][()] for k in cls.ARRAYS}
-            return cls(setup=TwoFibreSetup(**json.loads(h.attrs["setup"])), law=json.loads(h.attrs["law"]),
-                       analysis=str(h.attrs["analysis"]), mesh=json.loads(h.attrs["mesh"]),
-                       provenance=json.loads(h.attrs["provenance"]), wall_s=float(h.attrs["wall_s"]), **arrays)
-
-
-def _resolve_law(law) -> MeltLaw:
-    if isinstance(law, MeltLaw):
-        return law
-    if isinstance(law, str):
-        from .calibration import peek_380C
-
-        return peek_380C(law)
-    raise TypeError(f"law must be a MeltLaw or one of 'cross', 'carreau-yasuda', 'maxwell', got {law!r}")
+        d = read_h5_record(path, "cfpeek.two_fibre", arrays=cls.ARRAYS, meta=("setup", "law", "mesh", "provenance"),
+                           attrs=("analysis", "wall_s"))
+        d["setup"] = TwoFibreSetup(**d["setup"])
+        d["analysis"], d["wall_s"] = str(d["analysis"]), float(d["wall_s"])
+        return cls(**d)
 
 
 def _contact_and_friction(setup: TwoFibreSetup, Fy_FM: float):
@@ -244,7 +222,7 @@ class TwoFibreModel:
         self.n_steps = int(n_steps)
         self.setup = setup
         self.analysis = analysis
-        self.law = _resolve_law(law) if setup.polymer else None
+        self.law = resolve_law(law) if setup.polymer else None
         self.mesh_spec = DEFAULT_MESH if mesh is None else mesh
         self.comm = comm
         self.solver_options = solver_options or {}

@@ -120,3 +120,30 @@ def test_elastic_plastic_springs_match_an_independent_optimiser(seed):
     # infinitely stiff springs are the rigid-plastic ones
     rp = solve_threshold_springs(R, b, Fs)
     np.testing.assert_allclose(solve_threshold_springs(R, b, Fs, stiffness=np.inf).U, rp.U, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_floating_springs_minimise_the_objective_and_balance(seed):
+    """Springs in a fully periodic cell: R has the uniform translations as null space."""
+    from micro.friction import solve_threshold_springs_floating
+
+    rng = np.random.default_rng(seed)
+    nf = 6  # fibres, x and y each
+    n = 2 * nf
+    S = np.zeros((2, n))
+    S[0, 0::2] = S[1, 1::2] = 1.0
+    P = np.eye(n) - S.T @ S / nf
+    R = P @ _random_spd(n, rng, cond=20) @ P
+    b = P @ rng.normal(scale=3.0, size=n)
+    Fs = rng.uniform(0.3, 1.5, size=n)
+    sol = solve_threshold_springs_floating(R, b, Fs, S)
+    U, z = sol.U, -sol.spring_force
+    np.testing.assert_allclose(R @ U + b + z, 0.0, atol=1e-8 * np.abs(b).max())  # equilibrium
+    assert np.all(np.abs(z) <= Fs * (1 + 1e-9))
+    np.testing.assert_allclose(S @ z, 0.0, atol=1e-8)  # the spring forces balance
+    np.testing.assert_array_equal(U[~sol.sliding], 0.0)
+    f = _objective(R, b, Fs)
+    for _ in range(30):
+        assert f(U) <= f(U + 1e-3 * rng.normal(size=n)) + 1e-10
+    with pytest.raises(ValueError, match="net load"):
+        solve_threshold_springs_floating(R, b + 1.0, Fs, S)

@@ -88,7 +88,7 @@ def test_transient_converges_in_time_steps_and_has_the_paper_spring(model):
 def test_basis_matches_direct_fe_solves_with_springs_state(model, springs):
     """The basis combination at one rate equals a direct FE solve with the fibres at the
     velocities the spring solution found."""
-    r, st, s = springs, model.setup, model._solver
+    r, s = springs, model._solver
     i = 6
     U = r.U[i]
     s.forms.set_relaxed()
@@ -173,7 +173,7 @@ def test_extreme_thresholds_and_rates(model):
     model.run(RATES, springs=True, F_s=0.01, show_progress=False)  # restore
 
 
-@pytest.mark.parametrize("vf", [0.30, 0.63])
+@pytest.mark.parametrize("vf", [0.30, 0.65])
 def test_packings_from_dilute_to_the_generators_maximum(vf):
     cell = rve_cell(seed=1, volume_fraction=vf)
     r = RVEModel(RVESetup(cell=cell), mesh="coarse", comm=COMM).run([0.01, 1000.0], show_progress=False)
@@ -234,3 +234,35 @@ def test_arrangements_are_written_as_they_finish_and_resumed(tmp_path):
     _, info = run_arrangements([0], mesh="coarse", rates=rates, out_dir=tmp_path, setup_kw={"F_s": 0.02},
                                show_progress=False)
     assert info == {"computed": [0], "loaded": []}
+
+
+def test_periodic_mode_with_springs_spans_force_free_to_affine():
+    """Fully periodic packing on springs: F_s → 0 is the force-free packing; F_s → ∞
+    holds every fibre on the affine shear (the stiffest response); between, the spring
+    forces balance and f_move rises with rate."""
+    from micro.packing import nna_packing
+
+    cell = nna_packing(Lx=20.0, Ly=20.0, volume_fraction=0.5, periodic=(True, True), seed=2)
+    base = RVESetup(cell=cell, loading="periodic", springs=False)
+    m = RVEModel(base, law=Newtonian(421.0), mesh="coarse", comm=COMM)
+    rates = np.logspace(-3, 3, 7)
+    free = m.run(rates, show_progress=False)
+    zero = m.run(rates, springs=True, F_s=0.0, show_progress=False)
+    np.testing.assert_allclose(zero.eta_RVE, free.eta_RVE, rtol=1e-9)
+    held = m.run(rates, springs=True, F_s=1e9, show_progress=False)
+    assert np.all(held.f_move == 0)
+    # every fibre on the affine shear, rate 1: the basis at those velocities; the stress
+    # that does the work is the melt's dissipation over γ̇² × area
+    a = m._frame(1.0)
+    w = np.concatenate([[1.0], a])
+    Mr = m._M[1:, :]  # melt force on the free unknowns, per column
+    z = Mr @ w  # the springs hold what the melt pulls
+    diss = float(np.dot(w, m._basis.macro[:, 0, 1])) * cell.Lx * cell.Ly * 1e-6 - float(np.dot(z, a))
+    np.testing.assert_allclose(held.eta_RVE, diss / (cell.Lx * cell.Ly) * 1e6, rtol=1e-9)
+    assert np.all(held.R_f == 0)  # nothing slides: the springs dissipate nothing
+    mid = m.run(rates, springs=True, F_s=0.01, show_progress=False)
+    assert np.all(np.diff(mid.f_move) >= 0) and mid.f_move[0] < mid.f_move[-1]
+    assert np.all(free.eta_RVE <= mid.eta_RVE * (1 + 1e-9)) and np.all(mid.eta_RVE <= held.eta_RVE * (1 + 1e-9))
+    np.testing.assert_allclose(mid.spring_force[:, :, 0].sum(axis=1), 0.0, atol=1e-8 * 0.01)  # balance
+    assert np.all((mid.R_f >= 0) & (mid.R_f <= 1))
+    m.close()
