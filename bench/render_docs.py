@@ -191,7 +191,7 @@ def rve() -> str:
     folder = RES / "rve_paper"
     if sw is None or not (folder / "table.h5").exists():
         return ""
-    sw2, co, conv = load("rve_sweep_paper_np2"), load("rve_sweep_coarse"), load("rve_convergence")
+    sw2, co, conv = load("rve_sweep_paper_np2_g1"), load("rve_sweep_coarse"), load("rve_convergence")
     qs = RVEResult.load(folder / "seed0_springs_qs.h5")
     tr = RVEResult.load(folder / "seed0_springs_transient.h5")
     ns = RVEResult.load(folder / "seed0_no_springs_qs.h5")
@@ -261,7 +261,7 @@ def rve() -> str:
     for j, x in enumerate(table.gamma_dot):
         L.append(f"| {x:.3g} | {table.eta_RVE[j]:.4g} | {table.log_eta_std[j]:.3f} | {table.R_f[j]:.3f} | "
                  f"{table.f_move[j]:.3f} | {table.eta_law[j]:.4g} |")
-    L += ["", "Per arrangement (0.01 and 1000 1/s, quasi-steady):", "",
+    L += ["", "Per arrangement (quasi-steady; wall time of its whole sweep, mesh included, 1 rank):", "",
           "| seed | fibres | vf | spring fibres | η at 0.01 (Pa·s) | η at 1000 (Pa·s) | f_move at 0.01 | wall (s) |",
           "|---|---|---|---|---|---|---|---|"]
     for a in sw["per_seed"]:
@@ -272,7 +272,7 @@ def rve() -> str:
     bp = sw.get("basis_parts_s", {})
     L.append(f"| one arrangement, {sw['rates']} rates, springs, quasi-steady, paper mesh (mesh + set-up + basis + "
              f"sweep), 1 rank | {sw['quasi_steady_sweep_s']:.1f} s = {sw['quasi_steady_over_floor']:.1f} × floor"
-             + (f"; 2 ranks {sw2['quasi_steady_sweep_s']:.1f} s" if sw2 else "") + " | ≤ 60 s |")
+             + (f"; mesh split over 2 ranks {sw2['quasi_steady_sweep_s']:.1f} s" if sw2 else "") + " | ≤ 60 s |")
     L.append(f"| the same, transient ({sw['transient_steps']} steps), from scratch | {sw['transient_from_scratch_s']:.1f} s"
              f" (the steps on the basis: {sw['transient_sweep_on_basis_s']:.2f} s)" + (
                  f"; 2 ranks {sw2['transient_from_scratch_s']:.1f} s" if sw2 else "") + " | ≤ 10 min |")
@@ -280,12 +280,15 @@ def rve() -> str:
              f"{sw['floor_s']:.1f} s" + (f"; 2 ranks {sw2['floor_s']:.1f} s" if sw2 else "") + " | – |")
     L.append(f"| parts: mesh {sw['mesh_s']:.1f} s, FE set-up and constraints {sw['setup_s']:.1f} s, basis "
              f"{sw['basis_s']:.1f} s (" + ", ".join(f"{k} {v:.1f} s" for k, v in bp.items()) + ") | | |")
-    L.append(f"| five arrangements at 0.01 and 1000 1/s, paper mesh | {sw['arrangements_two_rates_s']:.0f} s"
-             + (f"; 2 ranks {sw2['arrangements_two_rates_s']:.0f} s" if sw2 else "") + " | ≤ 2 min |")
+    L.append(f"| five arrangements at 0.01 and 1000 1/s (all 15 rates: no dearer), paper mesh | "
+             f"{sw['arrangements_s']:.0f} s on 1 rank"
+             + (f"; {sw2['arrangements_s']:.0f} s on 2 ranks, one arrangement per rank" if sw2 else "") + " | ≤ 2 min |")
     if co:
         L.append(f"| default (coarse) sweep, {co['rates']} rates, springs, from scratch | "
                  f"{co['quasi_steady_sweep_s']:.1f} s ({co['triangles']} triangles) | ≤ 15 s |")
-    L.append(f"| peak memory, paper mesh | {sw['peak_rss_mb'] / 1024:.2f} GB | ≤ 8 GB |")
+    L.append(f"| peak memory, paper mesh, 1 rank (whole run: five arrangements one after the other) | "
+             f"{sw['peak_rss_mb'] / 1024:.2f} GB" + (f"; 2 ranks, summed: {sw2['peak_rss_mb'] / 1024:.2f} GB" if sw2 else "")
+             + " | ≤ 8 GB |")
     L += ["", f"The paper: {sw['paper_hours_per_rate'][0]} h (1000 1/s) to {sw['paper_hours_per_rate'][1]} h "
           f"(0.001 1/s) per rate on {sw['paper_cores']} cores.", ""]
     if conv:

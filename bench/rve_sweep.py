@@ -1,14 +1,15 @@
 """Speed, memory and results of the RVE (issue 4) at a mesh preset, default the paper's.
 
     .venv/bin/python bench/rve_sweep.py [--preset paper|fine|medium|coarse] [--seeds 0 1 2 3 4]
-    .venv/bin/mpiexec -n 2 .venv/bin/python bench/rve_sweep.py --preset coarse --seeds 0
+    .venv/bin/mpiexec -n 2 .venv/bin/python bench/rve_sweep.py --group-size 1   # arrangements in parallel
 
 For the first seed: the 15-rate sweep (13 log-spaced over 10⁻³…10³ 1/s plus 0.5 and 4)
 with springs, quasi-steady and transient (20 steps), and without springs, each timed with
 meshing and the basis included; one assembly + LU factorisation of the same mesh's linear
 Stokes system (the floor any method pays once), and each sweep as a multiple of it. Then
-every seed at 0.01 and 1000 1/s (quasi-steady, meshing included) and, on the same basis,
-its full sweep, for the table over the arrangements.
+every seed (meshing included; all 15 rates, which cost no more than 0.01 and 1000 1/s
+once the basis is built), split over groups of ranks with --group-size (e.g.
+``mpiexec -n 2 ... --group-size 1``: one arrangement per rank), for the table.
 
 Writes bench/results/rve_sweep_PRESET[_npN].json (the figures), and the RVE results and
 the rheology table to bench/results/rve_PRESET/ (HDF5), which docs/rve.md and the
@@ -22,7 +23,7 @@ import numpy as np
 from _common import RESULTS, finish, machine, peak_rss_mb
 
 from micro._dolfinx import MPI, versions
-from micro.rve import DEFAULT_RATES, RVEModel, RVESetup
+from micro.rve import DEFAULT_RATES, RVEModel, RVESetup, run_arrangements
 from micro.stokes import make_ksp
 from micro.table import RheologyTable
 
@@ -30,6 +31,8 @@ p = argparse.ArgumentParser()
 p.add_argument("--preset", default="paper")
 p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
 p.add_argument("--steps", type=int, default=20)
+p.add_argument("--group-size", type=int, default=None,
+               help="ranks per arrangement group (default: all ranks split each mesh)")
 args = p.parse_args()
 comm = MPI.COMM_WORLD
 say = print if comm.rank == 0 else (lambda *a, **k: None)
@@ -75,29 +78,25 @@ say(f"  quasi-steady sweep with springs (incl. mesh + basis): {t_qs:.1f} s = {t_
 say(f"  transient sweep ({args.steps} steps) on the same basis: {t_tr_sweep:.2f} s "
     f"(from scratch {t_basis + t_tr_sweep:.1f} s = {(t_basis + t_tr_sweep) / t_floor:.1f} x floor)")
 
-# five arrangements
+# five arrangements: every rate of the sweep (the rates after the basis are nearly free,
+# so 0.01 and 1000 1/s cost the same as all 15), split over groups of ranks
+t0 = time.perf_counter()
+results, info = run_arrangements(args.seeds, rates=DEFAULT_RATES, mesh=args.preset, group_size=args.group_size,
+                                 comm=comm, show_progress=False)
+t_arr = time.perf_counter() - t0
 per_seed = []
-results = [qs]
-t_two = []
-for seed in args.seeds:
-    t0 = time.perf_counter()
-    ms = RVEModel(RVESetup(seed=seed), mesh=args.preset, comm=comm)
-    two = ms.run([0.01, 1000.0], springs=True, show_progress=False)
-    t_two.append(time.perf_counter() - t0)
-    if seed != seed0:
-        full = ms.run(DEFAULT_RATES, springs=True, show_progress=False)
-        results.append(full)
-        if comm.rank == 0:
-            full.save(out_dir / f"seed{seed}_springs_qs.h5")
-    per_seed.append({"seed": seed, "fibres": len(ms.setup.cell.fibres),
-                     "volume_fraction": ms.setup.cell.volume_fraction, "spring_fibres": len(ms.setup.spring_fibres),
-                     "triangles": ms.mesh_info["triangles"], "eta_0.01": two.eta_RVE[0], "eta_1000": two.eta_RVE[1],
-                     "f_move_0.01": two.f_move[0], "wall_s": t_two[-1]})
-    ms.close()
+for seed, r in zip(args.seeds, results):
+    if comm.rank == 0:
+        r.save(out_dir / f"seed{seed}_springs_qs.h5")
+    per_seed.append({"seed": seed, "fibres": r.setup["cell"]["n_fibres"], "volume_fraction": r.setup["cell"]["volume_fraction"],
+                     "spring_fibres": len(r.setup["spring_fibres"]), "triangles": r.mesh["triangles"],
+                     "eta_0.01": r.at(0.01)["eta_RVE"], "eta_1000": r.at(1000.0)["eta_RVE"],
+                     "f_move_0.01": r.at(0.01)["f_move"], "wall_s": r.wall_s["total_s"]})
 table = RheologyTable.from_results(results)
 if comm.rank == 0:
     table.save(out_dir / "table.h5")
-say(f"  {len(args.seeds)} arrangements at 0.01 and 1000 1/s: {sum(t_two):.1f} s")
+say(f"  {len(args.seeds)} arrangements, {DEFAULT_RATES.size} rates each, {comm.size // (args.group_size or comm.size)} "
+    f"group(s) of ranks: {t_arr:.1f} s")
 say("  table: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in table.summary().items()))
 
 
@@ -112,7 +111,8 @@ for g in (0.01, 0.5, 4.0, 100.0, 1000.0):
                        "P_min_Pa": a["P_min"], "transient_f_move": tr.at(g)["f_move"],
                        "transient_eta": tr.at(g)["eta_RVE"], "no_springs_eta": ns.at(g)["eta_RVE"]}
 last = qs.last_to_move()[-3:]
-finish(f"rve_sweep_{args.preset}" + ("" if comm.size == 1 else f"_np{comm.size}"), {
+suffix = "" if comm.size == 1 else f"_np{comm.size}" + ("" if args.group_size is None else f"_g{args.group_size}")
+finish(f"rve_sweep_{args.preset}{suffix}", {
     "wall_s": t_qs, "peak_rss_mb": comm.allreduce(peak_rss_mb(), op=MPI.SUM), "mpi_ranks": comm.size,
     "preset": args.preset, "triangles": mesh_info["triangles"], "dofs": mesh_info["dofs"],
     "fibres": qs.setup["cell"]["n_fibres"], "spring_fibres": len(qs.setup["spring_fibres"]),
@@ -122,7 +122,7 @@ finish(f"rve_sweep_{args.preset}" + ("" if comm.size == 1 else f"_np{comm.size}"
     "quasi_steady_sweep_s": t_qs, "quasi_steady_over_floor": t_qs / t_floor,
     "transient_sweep_on_basis_s": t_tr_sweep, "transient_from_scratch_s": t_basis + t_tr_sweep,
     "transient_steps": args.steps, "no_springs_sweep_on_basis_s": t_ns_sweep,
-    "arrangements_two_rates_s": sum(t_two), "per_seed": per_seed, "table": table.summary(),
+    "arrangements_s": t_arr, "arrangement_groups": comm.size // (args.group_size or comm.size), "per_seed": per_seed, "table": table.summary(),
     "log_eta_std_0.01": float(table.log_eta_std[np.argmin(abs(np.log(table.gamma_dot / 0.01)))]),
     "log_eta_std_1000": float(table.log_eta_std[-1]), "at": paper, "last_to_move": last,
     "eta_PEEK": 421.0, "viscous_ratio_eta_RVE_over_eta0_at_10": ns.at(10.0)["eta_RVE"] / 421.0,

@@ -109,6 +109,14 @@ class FibreFlowSolver:
         self._dxm = self._r.duplicate()
         self._full = self._F.duplicate()
         self._ksp = make_ksp(self.comm, f"fibreflow{_count}_")
+        if self.forms.linear:
+            # the reduced Stokes matrix of a linear law is symmetric (indefinite): LDLᵀ
+            # (MUMPS, 2×2 pivots) factorises it in about two thirds of the time and
+            # memory of LU
+            pc = self._ksp.getPC()
+            pc.setType("cholesky")
+            pc.setFactorSolverType("mumps")
+            self._ksp.setFromOptions()
         self._key = None
         self.U = np.zeros((self.n_fibres, 3))
         self.G = np.zeros((2, 2))
@@ -146,6 +154,8 @@ class FibreFlowSolver:
             self._Ar = A.PtAP(self.cmap.P)
         else:
             A.PtAP(self.cmap.P, result=self._Ar)
+        if self.forms.linear:
+            self._Ar.setOption(PETSc.Mat.Option.SYMMETRIC, True)
         self._ksp.setOperators(self._Ar)
 
     def _solve_reduced(self, case: str) -> None:

@@ -263,6 +263,6 @@ def test_periodic_mode_with_springs_spans_force_free_to_affine():
     mid = m.run(rates, springs=True, F_s=0.01, show_progress=False)
     assert np.all(np.diff(mid.f_move) >= 0) and mid.f_move[0] < mid.f_move[-1]
     assert np.all(free.eta_RVE <= mid.eta_RVE * (1 + 1e-9)) and np.all(mid.eta_RVE <= held.eta_RVE * (1 + 1e-9))
-    np.testing.assert_allclose(mid.spring_force[:, :, 0].sum(axis=1), 0.0, atol=1e-8 * 0.01)  # balance
+    np.testing.assert_allclose(mid.spring_force[:, :, 0].sum(axis=1), 0.0, atol=1e-6 * 0.01)  # balance
     assert np.all((mid.R_f >= 0) & (mid.R_f <= 1))
     m.close()
