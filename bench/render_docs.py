@@ -247,13 +247,13 @@ def rve() -> str:
     ps = qs.pressure_stats
     row("melt pressure at 0.01 1/s: area fraction negative", "most of the RVE", f"{ps[i[0.01], 3]:.2f}",
         f"{tr.pressure_stats[i[0.01], 3]:.2f}")
-    row("10^mean log10 |P| at 0.01 1/s, negative / positive (kPa)", "≈ 2 (negative)",
+    row("10^mean log10 \\|P\\| at 0.01 1/s, negative / positive (kPa)", "≈ 2 (negative)",
         f"{10 ** ps[i[0.01], 4] / 1e3:.3g} / {10 ** ps[i[0.01], 1] / 1e3:.3g}")
-    row("10^mean log10 |P| at 4 1/s, positive (kPa)", "≈ 30 (mean pressure)", f"{10 ** ps[i[4.0], 1] / 1e3:.3g}",
+    row("10^mean log10 \\|P\\| at 4 1/s, positive (kPa)", "≈ 30 (mean pressure)", f"{10 ** ps[i[4.0], 1] / 1e3:.3g}",
         f"{10 ** tr.pressure_stats[i[4.0], 1] / 1e3:.3g}")
-    row("±3σ band of log10 |P| at 4 1/s, positive (decades)", "range ≈ 700 kPa", f"{6 * ps[i[4.0], 2]:.1f}")
+    row("±3σ band of log10 \\|P\\| at 4 1/s, positive (decades)", "range ≈ 700 kPa", f"{6 * ps[i[4.0], 2]:.1f}")
     nb = g[~qs.banded]
-    row("banding criterion |P|_min > ΔP_req met from", "≈ 4 1/s", f"{nb[0]:g} 1/s" if nb.size else "never (see docs/rve.md)")
+    row("banding criterion \\|P\\|_min > ΔP_req met from", "≈ 4 1/s", f"{nb[0]:g} 1/s" if nb.size else "never (see docs/rve.md)")
     L += ["", "Figures (seed 0, quasi-steady; the transient in `rve_transient.png`): "
           "![RVE](rve.png) ![deformed](rve_deformed.png)", ""]
     L += ["## Rheology table over the arrangements", "",

@@ -692,16 +692,20 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
             setup = RVESetup(cell=rve_cell(seed), seed=seed, **(setup_kw or {}))
             key = _inputs_key(setup, law_obj, mesh, rates, analysis, n_steps)
             path = out_dir / f"rve_seed{seed}.h5" if out_dir is not None else None
-            if path is not None and path.is_file():
+            old = None
+            if path is not None and sub.rank == 0 and path.is_file():  # the group's root decides
                 try:
                     old = RVEResult.load(path)
                 except (OSError, ValueError, KeyError):
                     old = None
-                if old is not None and old.provenance.get("inputs_key") == key:
-                    mine[seed] = old
-                    loaded.append(seed)
-                    log.info("arrangement %d: loaded from %s", seed, path)
-                    continue
+                if old is not None and old.provenance.get("inputs_key") != key:
+                    old = None
+            old = sub.bcast(old, root=0)
+            if old is not None:
+                mine[seed] = old
+                loaded.append(seed)
+                log.info("arrangement %d: loaded from %s", seed, path)
+                continue
             model = RVEModel(setup, law=law_obj, mesh=mesh, analysis=analysis, n_steps=n_steps, comm=sub)
             try:
                 res = model.run(rates, show_progress=show_progress)

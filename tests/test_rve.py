@@ -209,8 +209,10 @@ def test_bad_input_names_the_problem():
 def test_result_round_trip(tmp_path, springs):
     from micro.rve import RVEResult
 
-    p = tmp_path / "rve.h5"
-    springs.save(p)
+    p = COMM.bcast(tmp_path, root=0) / "rve.h5"
+    if COMM.rank == 0:
+        springs.save(p)
+    COMM.barrier()
     back = RVEResult.load(p)
     for k in springs.ARRAYS:
         np.testing.assert_array_equal(getattr(back, k), getattr(springs, k))
@@ -222,10 +224,14 @@ def test_arrangements_are_written_as_they_finish_and_resumed(tmp_path):
     from micro.rve import run_arrangements
 
     rates = [0.01, 1.0, 1000.0]
+    tmp_path = COMM.bcast(tmp_path, root=0)  # one folder for all ranks
     res, info = run_arrangements([0, 1], mesh="coarse", rates=rates, out_dir=tmp_path, show_progress=False)
     assert info == {"computed": [0, 1], "loaded": []}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rve_seed0.h5", "rve_seed1.h5"]  # no temporary left
-    (tmp_path / "rve_seed1.h5").unlink()  # as if interrupted before the second finished
+    COMM.barrier()
+    if COMM.rank == 0:
+        (tmp_path / "rve_seed1.h5").unlink()  # as if interrupted before the second finished
+    COMM.barrier()
     again, info = run_arrangements([0, 1], mesh="coarse", rates=rates, out_dir=tmp_path, show_progress=False)
     assert info == {"computed": [1], "loaded": [0]}
     for a, b in zip(res, again):
