@@ -30,7 +30,8 @@ import numpy as np
 
 from .laws import LawError, ShearLaw
 
-__all__ = ["flow_rate", "pressure_gradient", "squeeze", "SqueezeState", "yield_load"]
+__all__ = ["flow_rate", "pressure_gradient", "squeeze", "SqueezeState", "yield_load", "FlowCurve", "SqueezeHistory",
+           "squeeze_under_load"]
 
 _XG, _WG = np.polynomial.legendre.leggauss(48)
 
@@ -161,3 +162,129 @@ def yield_load(law: ShearLaw, h, W) -> np.ndarray:
     h = _check_positive("the gap h", h)
     W = _check_positive("the half-width W", W)
     return 2.0 * law.tau_y * W**2 / h
+
+
+class FlowCurve:
+    """The flow rate of a law between no-slip walls, tabulated once for every gap.
+
+    q(G, h) = h² φ(τ_w) with τ_w = G h/2: the flow rate scaled by h² depends on the wall
+    stress alone. φ is tabulated on ``n`` points of τ_w, log-spaced above τ_y (clustered
+    at the yield point), from the stress at ``rate_lo`` to that at ``rate_hi`` (1/s);
+    G(q, h) is then an interpolation (monotone, in log-log), with a relative error the
+    tests measure against :func:`pressure_gradient`.
+    """
+
+    def __init__(self, law: ShearLaw, *, rate_lo: float = 1e-9, rate_hi: float = 1e7, n: int = 400):
+        self.law = law
+        ty = law.tau_y
+        t_hi = float(law.tau(np.array([rate_hi]))[0])
+        if ty > 0:
+            self.tau_w = ty + (t_hi - ty) * np.logspace(-12, 0, n)
+        else:
+            t_lo = float(law.tau(np.array([rate_lo]))[0])
+            self.tau_w = np.logspace(math.log10(t_lo), math.log10(t_hi), n)
+        self.phi = flow_rate(law, 2.0 * self.tau_w, 1.0)  # q at h = 1 m
+        if np.any(np.diff(self.phi) <= 0):
+            raise LawError("the flow curve is not increasing: the law's τ(γ̇) is not strictly monotone")
+        self._lp, self._lt = np.log(self.phi), np.log(self.tau_w - ty if ty > 0 else self.tau_w)
+        self.rate_hi = rate_hi
+
+    def wall_stress(self, q, h) -> np.ndarray:
+        """τ_w (Pa) that carries the flow rate q (m²/s) through the gap h (m)."""
+        q = np.asarray(q, dtype=float)
+        lq = np.log(np.maximum(q, 1e-300) / h**2)
+        if np.any(lq > self._lp[-1]):
+            raise LawError(f"a flow rate of {q.max():g} m²/s in a {h:g} m gap needs wall shear rates above "
+                           f"{self.rate_hi:g} 1/s, the end of the flow curve")
+        ty = self.law.tau_y
+        s0 = (self._lt[1] - self._lt[0]) / (self._lp[1] - self._lp[0])  # power law below the first point
+        lt = np.where(lq < self._lp[0], self._lt[0] + s0 * (lq - self._lp[0]), np.interp(lq, self._lp, self._lt))
+        out = np.exp(lt) + ty if ty > 0 else np.exp(lt)
+        return np.where(q > 0, out, ty)
+
+    def pressure_gradient(self, q, h) -> np.ndarray:
+        """G = 2 τ_w/h (Pa/m)."""
+        return 2.0 * self.wall_stress(q, h) / h
+
+    def load(self, h: float, W: float, V: float, n: int = 64) -> float:
+        """The squeeze load per unit depth (N/m) at gap h, half-width W, speed V (SI)."""
+        xg, wg = np.polynomial.legendre.leggauss(n)
+        x = 0.5 * W * (xg + 1)
+        return float(2.0 * np.dot(0.5 * W * wg, self.pressure_gradient(V * x, h) * x))
+
+
+@dataclass
+class SqueezeHistory:
+    """h(t), W(t) of a strip squeezed between no-slip walls (per unit depth, SI).
+
+    Attributes: t (s), h (m), W (half-width, m), V (−dh/dt, m/s), F (N/m),
+    gamma_dot_max (the largest wall shear rate, at the edge, 1/s), flowing (F above
+    the yield load), F_y (N/m).
+    """
+
+    t: np.ndarray
+    h: np.ndarray
+    W: np.ndarray
+    V: np.ndarray
+    F: np.ndarray
+    gamma_dot_max: np.ndarray
+    flowing: np.ndarray
+    F_y: np.ndarray
+
+
+def squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, *, n_steps: int = 200,
+                       curve: FlowCurve | None = None) -> SqueezeHistory:
+    """The strip under a load history ``load(t)`` (N/m, ≥ 0) for t in [0, t_end] (s),
+    its volume kept (W h = W₀ h₀). At each instant V solves F(h, W, V) = load(t): zero
+    while the load is below the yield load F_y = 2 τ_y W²/h (the tape does not flow).
+    h is advanced by the trapezoidal rule (Heun) on ``n_steps`` steps, each cut into
+    sub-steps so that h changes by at most 0.5 % in one."""
+    h0 = float(_check_positive("h0", h0))
+    W0 = float(_check_positive("W0", W0))
+    t_end = float(_check_positive("t_end", t_end))
+    curve = curve or FlowCurve(law)
+    A = W0 * h0
+
+    def speed(h, t):
+        W = A / h
+        F = float(load(t))
+        if not (math.isfinite(F) and F >= 0):
+            raise LawError(f"the load at t = {t:g} s must be finite and ≥ 0, got {F!r}")
+        Fy = float(yield_load(law, h, W)) if law.tau_y > 0 else 0.0
+        if F <= Fy or F == 0:
+            return 0.0, F, Fy
+        from scipy.optimize import brentq
+
+        lF = math.log(F)
+        lo, hi = math.log(1e-15), math.log(1e-12)
+        while curve.load(h, W, math.exp(hi)) < F:
+            lo, hi = hi, hi + math.log(10.0)
+            if hi > math.log(1e6):
+                raise LawError(f"no closing speed below 1e6 m/s carries {F:g} N/m at h = {h:g} m")
+        f_lo = math.log(max(curve.load(h, W, math.exp(lo)), 1e-300)) - lF
+        if f_lo >= 0:  # the load is met within a hair of the yield load: the slowest speed tried
+            return math.exp(lo), F, Fy
+        lv = brentq(lambda v: math.log(curve.load(h, W, math.exp(v))) - lF, lo, hi, xtol=1e-12, rtol=1e-12)
+        return math.exp(lv), F, Fy
+
+    ts = np.linspace(0.0, t_end, n_steps + 1)
+    out = {k: np.zeros(n_steps + 1) for k in ("h", "W", "V", "F", "gd", "Fy")}
+    h = h0
+    for i, t in enumerate(ts):
+        if i > 0:
+            tt = ts[i - 1]
+            while tt < t - 1e-15 * t_end:
+                v0 = speed(h, tt)[0]
+                dt = min(t - tt, 0.005 * h / v0) if v0 > 0 else t - tt
+                h1 = h - dt * v0
+                v1 = speed(max(h1, 1e-3 * h), tt + dt)[0]
+                h = h - 0.5 * dt * (v0 + v1)
+                tt += dt
+                if h <= 0:
+                    raise LawError(f"the gap closed by t = {tt:g} s")
+        V, F, Fy = speed(h, t)
+        W = A / h
+        out["h"][i], out["W"][i], out["V"][i], out["F"][i], out["Fy"][i] = h, W, V, F, Fy
+        out["gd"][i] = float(law.gamma_dot(curve.wall_stress(np.array([V * W]), h))[0]) if V > 0 else 0.0
+    return SqueezeHistory(t=ts, h=out["h"], W=out["W"], V=out["V"], F=out["F"], gamma_dot_max=out["gd"],
+                          flowing=out["V"] > 0, F_y=out["Fy"])

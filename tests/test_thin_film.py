@@ -82,3 +82,43 @@ def test_bad_input():
         squeeze(law, H, W, -1e-3)
     with pytest.raises(LawError, match="≥ 0"):
         flow_rate(law, [-1.0], H)
+
+
+@pytest.mark.parametrize("law", [Newtonian(421.0), PowerLaw(2e3, 0.4), Bingham(1e4, 500.0),
+                                 TableLaw([1e-3, 1.0, 1e3], [1e3, 1e4, 1e6], tau_y=1e4, rate_y=1.0)],
+                         ids=["newtonian", "power", "bingham", "table"])
+def test_flow_curve_matches_the_exact_inverse(law):
+    from macro.thin_film import FlowCurve
+
+    c = FlowCurve(law)
+    for h in (0.05e-3, 0.14e-3, 1e-3):
+        q = np.logspace(-14, -6, 30)
+        exact = pressure_gradient(law, q, h)
+        np.testing.assert_allclose(c.pressure_gradient(q, h), exact, rtol=2e-4)
+
+
+def test_stefan_squeeze_of_a_newtonian_strip_under_constant_load():
+    """h⁻⁵ = h₀⁻⁵ + 5 F t/(8 η A³) with the volume A = W h kept."""
+    from macro.thin_film import squeeze_under_load
+
+    law, F = Newtonian(421.0), 1.8e5 * 2 * W  # 180 kPa over the width
+    res = squeeze_under_load(law, H, W, lambda t: F, 0.05, n_steps=50)
+    A = W * H
+    h_exact = (H**-5 + 5 * F * res.t / (8 * 421.0 * A**3)) ** -0.2
+    np.testing.assert_allclose(res.h, h_exact, rtol=2e-3)
+    np.testing.assert_allclose(res.W * res.h, A, rtol=1e-12)  # volume kept
+    assert np.all(res.flowing) and np.all(np.diff(res.h) < 0)
+
+
+def test_a_yield_stress_strip_stops_where_the_load_meets_its_yield_load():
+    from macro.thin_film import squeeze_under_load
+
+    law = Bingham(2e3, 50.0)
+    A = W * H
+    F = 1.5 * float(yield_load(law, H, W))  # flows at first
+    res = squeeze_under_load(law, H, W, lambda t: F, 500.0, n_steps=20)
+    h_stop = (2 * 2e3 * A**2 / F) ** (1 / 3)  # F_y(h) = 2 τ_y A²/h³ = F
+    assert res.h[-1] == pytest.approx(h_stop, rel=1e-3) and np.all(res.h >= h_stop * (1 - 1e-9))
+    assert res.V[-1] < 1e-3 * res.V[0]  # creeping to a stop: the load only just exceeds the yield load
+    below = squeeze_under_load(law, H, W, lambda t: 0.9 * float(yield_load(law, H, W)), 1.0, n_steps=5)
+    assert not below.flowing.any() and np.all(below.h == H)  # below the yield load nothing moves
