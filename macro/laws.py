@@ -74,15 +74,18 @@ class ShearLaw(ABC):
             out = np.where(zero, np.inf if self.tau_y > 0 else self.dtau(np.zeros_like(gd)), out)
         return out
 
+    def _above_yield(self, tau):
+        """(τ as an array, zeros like it, where τ > τ_y), with τ checked ≥ 0 and finite."""
+        tau = np.asarray(tau, dtype=float)
+        if not np.all(np.isfinite(tau)) or np.any(tau < 0):
+            raise LawError("the stress for γ̇(τ) must be finite and ≥ 0")
+        return tau, np.zeros_like(tau), tau > self.tau_y
+
     def gamma_dot(self, tau) -> np.ndarray:
         """γ̇(τ) (1/s): the inverse of ``tau`` for τ ≥ 0, 0 below the yield stress.
         Generic: vectorised bisection in log γ̇ to 1e-13 (laws with a closed form
         override it)."""
-        tau = np.asarray(tau, dtype=float)
-        if not np.all(np.isfinite(tau)) or np.any(tau < 0):
-            raise LawError("the stress for γ̇(τ) must be finite and ≥ 0")
-        out = np.zeros_like(tau)
-        sel = tau > self.tau_y
+        tau, out, sel = self._above_yield(tau)
         if not np.any(sel):
             return out
         t = tau[sel]
@@ -392,11 +395,7 @@ class TableLaw(ShearLaw):
 
     def gamma_dot(self, tau) -> np.ndarray:
         """Exact inverse of the piecewise power law (1/s); 0 at or below τ_y."""
-        tau = np.asarray(tau, dtype=float)
-        if not np.all(np.isfinite(tau)) or np.any(tau < 0):
-            raise LawError("the stress for γ̇(τ) must be finite and ≥ 0")
-        out = np.zeros_like(tau)
-        sel = tau > self.tau_y
+        tau, out, sel = self._above_yield(tau)
         if not np.any(sel):
             return out
         lt = np.log(tau[sel])
