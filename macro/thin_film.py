@@ -23,6 +23,7 @@ Units: SI (m, m/s, Pa, N/m).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -31,9 +32,15 @@ import numpy as np
 from .laws import LawError, ShearLaw
 
 __all__ = ["flow_rate", "pressure_gradient", "squeeze", "SqueezeState", "yield_load", "FlowCurve", "SqueezeHistory",
-           "squeeze_under_load"]
+           "squeeze_under_load", "squeeze_under_gap"]
 
 _XG, _WG = np.polynomial.legendre.leggauss(48)
+
+
+@functools.lru_cache(maxsize=8)
+def _gauss(n: int):
+    """Gauss-Legendre points and weights on [−1, 1] (cached)."""
+    return np.polynomial.legendre.leggauss(int(n))
 
 
 def _check_positive(name, v):
@@ -136,7 +143,7 @@ def squeeze(law: ShearLaw, h: float, W: float, V: float, *, n: int = 200) -> Squ
     W = float(_check_positive("the half-width W", W))
     if not (math.isfinite(V) and V >= 0):
         raise LawError(f"the closing speed V must be ≥ 0 and finite, got {V!r}")
-    xg, wg = np.polynomial.legendre.leggauss(int(n))
+    xg, wg = _gauss(n)
     x = 0.5 * W * (xg + 1)
     wx = 0.5 * W * wg
     G = pressure_gradient(law, V * x, h)
@@ -208,7 +215,7 @@ class FlowCurve:
 
     def load(self, h: float, W: float, V: float, n: int = 64) -> float:
         """The squeeze load per unit depth (N/m) at gap h, half-width W, speed V (SI)."""
-        xg, wg = np.polynomial.legendre.leggauss(n)
+        xg, wg = _gauss(n)
         x = 0.5 * W * (xg + 1)
         return float(2.0 * np.dot(0.5 * W * wg, self.pressure_gradient(V * x, h) * x))
 
@@ -245,6 +252,8 @@ def squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, 
     curve = curve or FlowCurve(law)
     A = W0 * h0
 
+    last = [0.0]  # the previous speed: the next root's bracket starts round it
+
     def speed(h, t):
         W = A / h
         F = float(load(t))
@@ -256,7 +265,12 @@ def squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, 
         from scipy.optimize import brentq
 
         lF = math.log(F)
-        lo, hi = math.log(1e-15), math.log(1e-12)
+        if last[0] > 0:
+            lo, hi = math.log(last[0]) - 0.7, math.log(last[0]) + 0.7
+            while lo > math.log(1e-15) and curve.load(h, W, math.exp(lo)) > F:
+                lo -= 2.3
+        else:
+            lo, hi = math.log(1e-15), math.log(1e-12)
         while curve.load(h, W, math.exp(hi)) < F:
             lo, hi = hi, hi + math.log(10.0)
             if hi > math.log(1e6):
@@ -265,7 +279,8 @@ def squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, 
         if f_lo >= 0:  # the load is met within a hair of the yield load: the slowest speed tried
             return math.exp(lo), F, Fy
         lv = brentq(lambda v: math.log(curve.load(h, W, math.exp(v))) - lF, lo, hi, xtol=1e-12, rtol=1e-12)
-        return math.exp(lv), F, Fy
+        last[0] = math.exp(lv)
+        return last[0], F, Fy
 
     ts = np.linspace(0.0, t_end, n_steps + 1)
     out = {k: np.zeros(n_steps + 1) for k in ("h", "W", "V", "F", "gd", "Fy")}
@@ -288,3 +303,36 @@ def squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, 
         out["gd"][i] = float(law.gamma_dot(curve.wall_stress(np.array([V * W]), h))[0]) if V > 0 else 0.0
     return SqueezeHistory(t=ts, h=out["h"], W=out["W"], V=out["V"], F=out["F"], gamma_dot_max=out["gd"],
                           flowing=out["V"] > 0, F_y=out["Fy"])
+
+
+def squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps: int = 200, gap_rate=None,
+                      curve: FlowCurve | None = None) -> SqueezeHistory:
+    """The strip under a prescribed gap history ``gap(t)`` (m, positive, non-increasing:
+    a rigid roller) for t in [0, t_end] (s), its volume kept (W h = W₀ h(0)). The closing
+    speed is −dh/dt, from ``gap_rate(t)`` if given, else a central difference; the load
+    per unit depth is what that speed needs (N/m)."""
+    W0 = float(_check_positive("W0", W0))
+    t_end = float(_check_positive("t_end", t_end))
+    curve = curve or FlowCurve(law)
+    ts = np.linspace(0.0, t_end, n_steps + 1)
+    h = np.array([float(gap(t)) for t in ts])
+    _check_positive("the gap history h(t)", h)
+    if gap_rate is not None:
+        dhdt = np.array([float(gap_rate(t)) for t in ts])
+    else:
+        eps = 1e-6 * t_end
+        dhdt = np.array([(float(gap(min(t + eps, t_end))) - float(gap(max(t - eps, 0.0))))
+                         / (min(t + eps, t_end) - max(t - eps, 0.0)) for t in ts])
+    V = -dhdt
+    if np.any(V < -1e-12 * np.abs(V).max() - 1e-300):
+        i = int(np.argmax(V < 0))
+        raise LawError(f"the gap opens at t = {ts[i]:g} s (dh/dt = {dhdt[i]:g} m/s): the walls cannot pull the tape")
+    V = np.maximum(V, 0.0)
+    A = W0 * h[0]
+    W = A / h
+    F = np.array([curve.load(hh, ww, vv) if vv > 0 else float(yield_load(law, hh, ww)) if law.tau_y > 0 else 0.0
+                  for hh, ww, vv in zip(h, W, V)])
+    gd = np.array([float(law.gamma_dot(curve.wall_stress(np.array([vv * ww]), hh))[0]) if vv > 0 else 0.0
+                   for hh, ww, vv in zip(h, W, V)])
+    Fy = np.array([float(yield_load(law, hh, ww)) for hh, ww in zip(h, W)])
+    return SqueezeHistory(t=ts, h=h, W=W, V=V, F=F, gamma_dot_max=gd, flowing=V > 0, F_y=Fy)

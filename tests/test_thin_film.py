@@ -122,3 +122,20 @@ def test_a_yield_stress_strip_stops_where_the_load_meets_its_yield_load():
     assert res.V[-1] < 1e-3 * res.V[0]  # creeping to a stop: the load only just exceeds the yield load
     below = squeeze_under_load(law, H, W, lambda t: 0.9 * float(yield_load(law, H, W)), 1.0, n_steps=5)
     assert not below.flowing.any() and np.all(below.h == H)  # below the yield load nothing moves
+
+
+def test_prescribed_gap_history_gives_the_load_it_needs():
+    from macro.thin_film import squeeze_under_gap
+
+    V0, law = 1e-3, Newtonian(421.0)
+    res = squeeze_under_gap(law, lambda t: H - V0 * t, W, 0.05, n_steps=20, gap_rate=lambda t: -V0)
+    A = W * H
+    np.testing.assert_allclose(res.F, 8 * 421.0 * V0 * (A / res.h) ** 3 / res.h**3, rtol=1e-3)
+    np.testing.assert_allclose(res.W * res.h, A, rtol=1e-12)
+    # the central difference gives the same
+    fd = squeeze_under_gap(law, lambda t: H - V0 * t, W, 0.05, n_steps=20)
+    np.testing.assert_allclose(fd.F, res.F, rtol=1e-6)
+    # the wall shear rate at the edge: 6 V W / h² for a Newtonian film
+    np.testing.assert_allclose(res.gamma_dot_max, 6 * V0 * res.W / res.h**2, rtol=1e-3)
+    with pytest.raises(LawError, match="gap opens"):
+        squeeze_under_gap(law, lambda t: H + V0 * t, W, 0.05, n_steps=5)
