@@ -100,10 +100,6 @@ say(f"  {len(args.seeds)} arrangements, {DEFAULT_RATES.size} rates each, {comm.s
 say("  table: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in table.summary().items()))
 
 
-def at(r, g):
-    return r.at(g)
-
-
 paper = {}
 for g in (0.01, 0.5, 4.0, 100.0, 1000.0):
     a = qs.at(g)

@@ -50,6 +50,12 @@ def _check_positive(name, v):
     return v
 
 
+def _check_steps(n) -> int:
+    if not (isinstance(n, (int, np.integer)) and n >= 1):
+        raise LawError(f"n_steps must be an integer ≥ 1, got {n!r}")
+    return int(n)
+
+
 def flow_rate(law: ShearLaw, G, h) -> np.ndarray:
     """q(G) per unit depth (m²/s) for pressure gradients ``G`` ≥ 0 (Pa/m) in a gap ``h``
     (m): (2/G²)∫₀^{τ_w} τ γ̇(τ) dτ by 48-point Gauss-Legendre on [τ_y, τ_w] (the
@@ -246,9 +252,12 @@ def squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, 
     while the load is below the yield load F_y = 2 τ_y W²/h (the tape does not flow).
     h is advanced by the trapezoidal rule (Heun) on ``n_steps`` steps, each cut into
     sub-steps so that h changes by at most 0.5 % in one."""
+    from scipy.optimize import brentq
+
     h0 = float(_check_positive("h0", h0))
     W0 = float(_check_positive("W0", W0))
     t_end = float(_check_positive("t_end", t_end))
+    n_steps = _check_steps(n_steps)
     curve = curve or FlowCurve(law)
     A = W0 * h0
 
@@ -262,8 +271,6 @@ def squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, 
         Fy = float(yield_load(law, h, W)) if law.tau_y > 0 else 0.0
         if F <= Fy or F == 0:
             return 0.0, F, Fy
-        from scipy.optimize import brentq
-
         lF = math.log(F)
         if last[0] > 0:
             lo, hi = math.log(last[0]) - 0.7, math.log(last[0]) + 0.7
@@ -313,6 +320,7 @@ def squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps: i
     per unit depth is what that speed needs (N/m)."""
     W0 = float(_check_positive("W0", W0))
     t_end = float(_check_positive("t_end", t_end))
+    n_steps = _check_steps(n_steps)
     curve = curve or FlowCurve(law)
     ts = np.linspace(0.0, t_end, n_steps + 1)
     h = np.array([float(gap(t)) for t in ts])

@@ -111,8 +111,7 @@ class FibreFlowSolver:
         self._ksp = make_ksp(self.comm, f"fibreflow{_count}_")
         if self.forms.linear:
             # the reduced Stokes matrix of a linear law is symmetric (indefinite): LDLᵀ
-            # (MUMPS, 2×2 pivots) factorises it in about two thirds of the time and
-            # memory of LU
+            # (MUMPS, 2×2 pivots) factorises it in less time and memory than LU
             pc = self._ksp.getPC()
             pc.setType("cholesky")
             pc.setFactorSolverType("mumps")

@@ -471,9 +471,7 @@ class RVEModel:
                 raise ValueError(f"n_steps must be ≥ 1, got {n_steps!r}")
             self.n_steps = int(n_steps)
 
-        rates = np.sort(check_rates(np.atleast_1d(rates), "RVE shear rate"))
-        if np.any(rates <= 0):
-            raise ValueError(f"RVE shear rates must be positive, got {rates[rates <= 0][0]!r}")
+        rates = np.sort(check_rates(np.atleast_1d(rates), "RVE shear rate"))  # finite and > 0
         t_all = time.perf_counter()
         self.basis()
         st = self.setup

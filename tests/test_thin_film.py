@@ -139,3 +139,12 @@ def test_prescribed_gap_history_gives_the_load_it_needs():
     np.testing.assert_allclose(res.gamma_dot_max, 6 * V0 * res.W / res.h**2, rtol=1e-3)
     with pytest.raises(LawError, match="gap opens"):
         squeeze_under_gap(law, lambda t: H + V0 * t, W, 0.05, n_steps=5)
+
+
+def test_history_step_counts_are_checked():
+    from macro.thin_film import squeeze_under_gap, squeeze_under_load
+
+    with pytest.raises(LawError, match="n_steps"):
+        squeeze_under_load(Newtonian(421.0), H, W, lambda t: 1.0, 1.0, n_steps=0)
+    with pytest.raises(LawError, match="n_steps"):
+        squeeze_under_gap(Newtonian(421.0), lambda t: H, W, 1.0, n_steps=-2)
