@@ -32,7 +32,8 @@ import numpy as np
 from .laws import LawError, ShearLaw
 
 __all__ = ["flow_rate", "pressure_gradient", "squeeze", "SqueezeState", "yield_load", "FlowCurve", "SqueezeHistory",
-           "squeeze_under_load", "squeeze_under_gap"]
+           "squeeze_under_load", "squeeze_under_pressure",
+           "squeeze_under_gap", "closing_speed", "march"]
 
 _XG, _WG = np.polynomial.legendre.leggauss(48)
 
@@ -201,6 +202,18 @@ class FlowCurve:
             raise LawError("the flow curve is not increasing: the law's τ(γ̇) is not strictly monotone")
         self._lp, self._lt = np.log(self.phi), np.log(self.tau_w - ty if ty > 0 else self.tau_w)
         self.rate_hi = rate_hi
+        # the load of a strip: F = (W²/h) Ψ(Q) with Q = V W/h² (the edge flow rate over h²)
+        # and Ψ(Q) = 4∫₀¹ τ_w(Qξ) ξ dξ, Ψ(0) = 2τ_y; tabulated on the flow curve's points,
+        # with ξ = ζ² to resolve the power-law start of τ_w − τ_y
+        zg, wg = _gauss(64)
+        z = 0.5 * (zg + 1)
+        wz = 0.5 * wg * 2 * z**3  # ξ dξ = ζ² · 2ζ dζ
+        Q = self.phi
+        ex = self.wall_stress(Q[:, None] * z[None, :] ** 2, 1.0) - ty
+        self._lQ = np.log(Q)
+        self._lPsi = np.log(4.0 * (ex @ wz))
+        if np.any(np.diff(self._lPsi) <= 0):
+            raise LawError("the squeeze load is not increasing in the closing speed: the law is not monotone")
 
     def wall_stress(self, q, h) -> np.ndarray:
         """τ_w (Pa) that carries the flow rate q (m²/s) through the gap h (m)."""
@@ -219,6 +232,26 @@ class FlowCurve:
         """G = 2 τ_w/h (Pa/m)."""
         return 2.0 * self.wall_stress(q, h) / h
 
+    def closing_speed(self, h: float, W: float, F: float) -> float:
+        """The closing speed V (m/s) at which a strip of gap h and half-width W (m)
+        carries the load F (N/m): the inverse of F = (W²/h) Ψ(V W/h²), an
+        interpolation on the tabulated Ψ (no root solve); 0 at or below the yield load
+        2τ_yW²/h."""
+        ty = self.law.tau_y
+        r = F * h / W**2 - 2.0 * ty  # Ψ(Q) − 2τ_y
+        if r <= 0:
+            return 0.0
+        lr = math.log(r)
+        if lr > self._lPsi[-1]:
+            raise LawError(f"a load of {F:g} N/m on a strip of gap {h:g} m and half-width {W:g} m needs wall "
+                           f"shear rates above {self.rate_hi:g} 1/s, the end of the flow curve")
+        if lr < self._lPsi[0]:
+            s0 = (self._lQ[1] - self._lQ[0]) / (self._lPsi[1] - self._lPsi[0])
+            lQ = self._lQ[0] + s0 * (lr - self._lPsi[0])
+        else:
+            lQ = float(np.interp(lr, self._lPsi, self._lQ))
+        return math.exp(lQ) * h**2 / W
+
     def load(self, h: float, W: float, V: float, n: int = 64) -> float:
         """The squeeze load per unit depth (N/m) at gap h, half-width W, speed V (SI)."""
         xg, wg = _gauss(n)
@@ -232,7 +265,8 @@ class SqueezeHistory:
 
     Attributes: t (s), h (m), W (half-width, m), V (−dh/dt, m/s), F (N/m),
     gamma_dot_max (the largest wall shear rate, at the edge, 1/s), flowing (F above
-    the yield load), F_y (N/m).
+    the yield load), F_y (N/m), t_stop (s: when the half-width reached ``W_stop``, or
+    None; the arrays then end there).
     """
 
     t: np.ndarray
@@ -243,6 +277,78 @@ class SqueezeHistory:
     gamma_dot_max: np.ndarray
     flowing: np.ndarray
     F_y: np.ndarray
+    t_stop: float | None = None
+
+
+def closing_speed(curve: FlowCurve, h: float, W: float, F: float) -> float:
+    """The closing speed V = −dh/dt (m/s) at which a strip of gap ``h`` and half-width
+    ``W`` (m) carries the load ``F`` (N/m, ≥ 0): 0 at or below the yield load 2τ_yW²/h
+    (:meth:`FlowCurve.closing_speed`)."""
+    if not (math.isfinite(F) and F >= 0):
+        raise LawError(f"the load must be finite and ≥ 0, got {F!r} N/m")
+    return curve.closing_speed(h, W, F)
+
+
+def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_stop: float | None = None,
+          max_change: float = 0.005) -> SqueezeHistory:
+    """The strip under a load ``force(t, W)`` (N/m: the load may depend on the current
+    half-width, as a pressure does) at the output times ``ts`` (s, increasing), its
+    volume kept (W h = W₀ h₀). h is advanced by the trapezoidal rule (Heun), each output
+    interval cut into sub-steps so that neither h nor the load changes by more than
+    ``max_change`` (relative) in one (the load's sub-steps no shorter than 1e-3 of the
+    output interval). With ``W_stop`` (m) the march ends when the half-width reaches it (time
+    interpolated within the sub-step) and the history ends at that instant."""
+    law = curve.law
+    A = W0 * h0
+
+    def speed(h, t):
+        W = A / h
+        F = float(force(t, W))
+        if not (math.isfinite(F) and F >= 0):
+            raise LawError(f"the load at t = {t:g} s must be finite and ≥ 0, got {F!r}")
+        return curve.closing_speed(h, W, F), F
+
+    rows = []
+    h, t_stop = h0, None
+
+    def record(t, h):
+        V, F = speed(h, t)
+        W = A / h
+        gd = float(law.gamma_dot(curve.wall_stress(np.array([V * W]), h))[0]) if V > 0 else 0.0
+        rows.append((t, h, W, V, F, gd, 2.0 * law.tau_y * W**2 / h))
+
+    record(float(ts[0]), h)
+    span = float(ts[-1] - ts[0]) or 1.0
+    for i in range(1, len(ts)):
+        tt, t = float(ts[i - 1]), float(ts[i])
+        while tt < t - 1e-15 * span:
+            v0 = speed(h, tt)[0]
+            dt = min(t - tt, max_change * h / v0) if v0 > 0 else t - tt
+            F0 = float(force(tt, A / h))
+            while True:  # shorten the step until h and the load each change by at most max_change
+                h1 = h - dt * v0
+                v1, F1 = speed(max(h1, 1e-3 * h), tt + dt)
+                small_h = dt * v1 <= 1.01 * max_change * h
+                small_F = abs(F1 - F0) <= 2 * max_change * max(F0, F1) or dt <= 1e-3 * (t - tt)
+                if (small_h and small_F) or dt <= 1e-9 * span:
+                    break
+                dt = max(max_change * h / v1, 0.25 * dt) if not small_h else 0.5 * dt
+            h_new = h - 0.5 * dt * (v0 + v1)
+            if h_new <= 0:
+                raise LawError(f"the gap closed by t = {tt + dt:g} s")
+            if W_stop is not None and A / h_new >= W_stop:
+                h_stop = A / W_stop  # linear in h within the sub-step
+                t_stop = tt + dt * (h - h_stop) / (h - h_new)
+                h = h_stop
+                break
+            h, tt = h_new, tt + dt
+        if t_stop is not None:
+            record(t_stop, h)
+            break
+        record(t, h)
+    a = np.array(rows)
+    return SqueezeHistory(t=a[:, 0], h=a[:, 1], W=a[:, 2], V=a[:, 3], F=a[:, 4], gamma_dot_max=a[:, 5],
+                          flowing=a[:, 3] > 0, F_y=a[:, 6], t_stop=t_stop)
 
 
 def squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, *, n_steps: int = 200,
@@ -251,65 +357,28 @@ def squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, 
     its volume kept (W h = W₀ h₀). At each instant V solves F(h, W, V) = load(t): zero
     while the load is below the yield load F_y = 2 τ_y W²/h (the tape does not flow).
     h is advanced by the trapezoidal rule (Heun) on ``n_steps`` steps, each cut into
-    sub-steps so that h changes by at most 0.5 % in one."""
-    from scipy.optimize import brentq
-
+    sub-steps so that h changes by at most 0.5 % in one (:func:`march`)."""
     h0 = float(_check_positive("h0", h0))
     W0 = float(_check_positive("W0", W0))
     t_end = float(_check_positive("t_end", t_end))
     n_steps = _check_steps(n_steps)
     curve = curve or FlowCurve(law)
-    A = W0 * h0
+    return march(curve, h0, W0, lambda t, W: load(t), np.linspace(0.0, t_end, n_steps + 1))
 
-    last = [0.0]  # the previous speed: the next root's bracket starts round it
 
-    def speed(h, t):
-        W = A / h
-        F = float(load(t))
-        if not (math.isfinite(F) and F >= 0):
-            raise LawError(f"the load at t = {t:g} s must be finite and ≥ 0, got {F!r}")
-        Fy = float(yield_load(law, h, W)) if law.tau_y > 0 else 0.0
-        if F <= Fy or F == 0:
-            return 0.0, F, Fy
-        lF = math.log(F)
-        if last[0] > 0:
-            lo, hi = math.log(last[0]) - 0.7, math.log(last[0]) + 0.7
-            while lo > math.log(1e-15) and curve.load(h, W, math.exp(lo)) > F:
-                lo -= 2.3
-        else:
-            lo, hi = math.log(1e-15), math.log(1e-12)
-        while curve.load(h, W, math.exp(hi)) < F:
-            lo, hi = hi, hi + math.log(10.0)
-            if hi > math.log(1e6):
-                raise LawError(f"no closing speed below 1e6 m/s carries {F:g} N/m at h = {h:g} m")
-        f_lo = math.log(max(curve.load(h, W, math.exp(lo)), 1e-300)) - lF
-        if f_lo >= 0:  # the load is met within a hair of the yield load: the slowest speed tried
-            return math.exp(lo), F, Fy
-        lv = brentq(lambda v: math.log(curve.load(h, W, math.exp(v))) - lF, lo, hi, xtol=1e-12, rtol=1e-12)
-        last[0] = math.exp(lv)
-        return last[0], F, Fy
-
-    ts = np.linspace(0.0, t_end, n_steps + 1)
-    out = {k: np.zeros(n_steps + 1) for k in ("h", "W", "V", "F", "gd", "Fy")}
-    h = h0
-    for i, t in enumerate(ts):
-        if i > 0:
-            tt = ts[i - 1]
-            while tt < t - 1e-15 * t_end:
-                v0 = speed(h, tt)[0]
-                dt = min(t - tt, 0.005 * h / v0) if v0 > 0 else t - tt
-                h1 = h - dt * v0
-                v1 = speed(max(h1, 1e-3 * h), tt + dt)[0]
-                h = h - 0.5 * dt * (v0 + v1)
-                tt += dt
-                if h <= 0:
-                    raise LawError(f"the gap closed by t = {tt:g} s")
-        V, F, Fy = speed(h, t)
-        W = A / h
-        out["h"][i], out["W"][i], out["V"][i], out["F"][i], out["Fy"][i] = h, W, V, F, Fy
-        out["gd"][i] = float(law.gamma_dot(curve.wall_stress(np.array([V * W]), h))[0]) if V > 0 else 0.0
-    return SqueezeHistory(t=ts, h=out["h"], W=out["W"], V=out["V"], F=out["F"], gamma_dot_max=out["gd"],
-                          flowing=out["V"] > 0, F_y=out["Fy"])
+def squeeze_under_pressure(law: ShearLaw, h0: float, W0: float, pressure, t_end: float, *, n_steps: int = 200,
+                           curve: FlowCurve | None = None) -> SqueezeHistory:
+    """The strip under a mean contact pressure history ``pressure(t)`` (Pa, ≥ 0) for t in
+    [0, t_end] (s): a compliant roller that presses on the whole current width, so the
+    load is F = 2 W(t) p(t) (N/m) and grows as the tape spreads. The tape flows while
+    p > σ_y = τ_y W/h; under a constant p a yield-stress tape stops at
+    h = (τ_y W₀h₀/p)^{1/2}."""
+    h0 = float(_check_positive("h0", h0))
+    W0 = float(_check_positive("W0", W0))
+    t_end = float(_check_positive("t_end", t_end))
+    n_steps = _check_steps(n_steps)
+    curve = curve or FlowCurve(law)
+    return march(curve, h0, W0, lambda t, W: 2.0 * W * pressure(t), np.linspace(0.0, t_end, n_steps + 1))
 
 
 def squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps: int = 200, gap_rate=None,

@@ -1,0 +1,250 @@
+"""Intimate contact between the tape and the substrate: the squeeze of surface asperities.
+
+The ATP consolidation models (Lee & Springer 1987; Mantell & Springer 1992; Yang &
+Pitchumani 2001) picture the tape surface as asperities that the roller pressure
+squeezes flat. The degree of intimate contact D_ic is the fraction of the interface in
+contact. Here every asperity is a strip squeezed between no-slip walls by the
+machinery of :mod:`macro.thin_film`, with any law of :mod:`macro.laws`. With the table
+law a yield stress can stop the squeeze before D_ic reaches 1, which a Newtonian
+viscosity never does.
+
+**Rectangles (Lee & Springer).** A period L₀ = b₀ + w₀ holds one asperity of width b₀
+and height a₀ with a gap w₀ beside it: D_ic(0) = b₀/L₀. The pressure p on the period
+loads the asperity with F = p L₀ per unit depth; the asperity keeps its area (a b =
+a₀ b₀), and D_ic = b/L₀ until b = L₀. For a Newtonian melt (F = η V b³/a³, the plane
+squeeze of half-width b/2) this integrates in closed form to Lee & Springer's
+
+    D_ic = (b₀/L₀) [1 + 5 (L₀/b₀)(a₀/b₀)² ∫₀ᵗ p/η dt]^{1/5},
+
+which :func:`lee_springer_newtonian` evaluates and the tests compare against.
+
+**Cantor-set surface (after Yang & Pitchumani).** A self-affine surface of fractal
+dimension D (1 < D < 2) and scaling ratio f > 1 over a length L₀, with generations
+n = 1 … N. Generation n has N_n = sⁿ asperities per L₀ with s = f^{D/(2−D)}, each of
+width b_n = L₀/(fⁿ N_n) (so they cover 1/fⁿ of the interface) and height h₀/fⁿ. The
+finest generation touches first, D_ic(0) = 1/f^N. Generation n is squeezed (load
+p L₀/N_n on each asperity) until its asperities are f times wider; they then cover the
+tops of generation n − 1 with a layer whose thickness adds to the next asperity's
+height (volume kept), and generation n − 1 takes over. D_ic = 1 when generation 1 has
+spread over the whole length. This construction is our reading of Yang & Pitchumani's
+Cantor-set model written so that every stage is the same thin-film squeeze; its stage
+times reduce to theirs in form (a Stefan squeeze per generation) but it is not a
+transcription of their equations, and we have not compared it with their published
+curves.
+
+Units: SI (m, Pa, s); loads per unit depth of asperity in N/m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .laws import LawError, ShearLaw
+from .thin_film import FlowCurve, march
+
+__all__ = ["RectangularSurface", "CantorSurface", "ContactHistory", "intimate_contact", "lee_springer_newtonian",
+           "critical_speed"]
+
+
+def _pos(name, v):
+    v = float(v)
+    if not (math.isfinite(v) and v > 0):
+        raise LawError(f"{name} must be positive and finite, got {v!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class _Stage:
+    n_per_L0: float  # asperities per period L₀
+    width: float  # b at the start of the stage (m)
+    height: float  # asperity height at the start (m)
+    width_end: float  # b when the stage is over (m)
+
+
+@dataclass(frozen=True)
+class RectangularSurface:
+    """Lee & Springer's surface: asperities of height ``a0``, width ``b0`` and spacing
+    ``w0`` (m)."""
+
+    a0: float
+    b0: float
+    w0: float
+
+    def __post_init__(self):
+        for k in ("a0", "b0", "w0"):
+            _pos(f"the asperity {k}", getattr(self, k))
+
+    @property
+    def period(self) -> float:
+        return self.b0 + self.w0
+
+    @property
+    def D_ic0(self) -> float:
+        return self.b0 / self.period
+
+    def stages(self) -> list[_Stage]:
+        return [_Stage(1.0, self.b0, self.a0, self.period)]
+
+    def describe(self) -> dict:
+        return {"surface": "rectangular", "a0_m": self.a0, "b0_m": self.b0, "w0_m": self.w0}
+
+
+@dataclass(frozen=True)
+class CantorSurface:
+    """A Cantor-set surface: fractal dimension ``D`` (1 < D < 2), scaling ratio ``f`` (> 1),
+    height ``h0`` (m) of generation 0 and length ``L0`` (m), with ``n_gen``
+    generations (the finest touches first)."""
+
+    D: float
+    f: float
+    h0: float
+    L0: float
+    n_gen: int = 10
+
+    def __post_init__(self):
+        if not (1.0 < float(self.D) < 2.0):
+            raise LawError(f"the fractal dimension D must lie in (1, 2), got {self.D!r}")
+        if not (math.isfinite(self.f) and self.f > 1.0):
+            raise LawError(f"the scaling ratio f must be > 1, got {self.f!r}")
+        _pos("the Cantor height h0", self.h0)
+        _pos("the Cantor length L0", self.L0)
+        if not (isinstance(self.n_gen, (int, np.integer)) and 1 <= self.n_gen <= 60):
+            raise LawError(f"n_gen must be an integer from 1 to 60, got {self.n_gen!r}")
+
+    @property
+    def s(self) -> float:
+        return self.f ** (self.D / (2.0 - self.D))
+
+    @property
+    def period(self) -> float:
+        return self.L0
+
+    @property
+    def D_ic0(self) -> float:
+        return self.f ** (-self.n_gen)
+
+    def stages(self) -> list[_Stage]:
+        out, layer = [], 0.0
+        for n in range(self.n_gen, 0, -1):
+            N = self.s**n
+            b = self.L0 / (self.f**n * N)
+            c = self.h0 / self.f**n + layer
+            out.append(_Stage(N, b, c, self.f * b))
+            layer = c / self.f
+        return out
+
+    def describe(self) -> dict:
+        return {"surface": "cantor", "D": self.D, "f": self.f, "h0_m": self.h0, "L0_m": self.L0,
+                "n_gen": int(self.n_gen)}
+
+
+@dataclass
+class ContactHistory:
+    """D_ic(t) under a pressure history.
+
+    Attributes:
+        t: times (s), the output grid plus the instants where a stage ends.
+        D_ic: degree of intimate contact (–). stage: the index of the stage (0 = first
+            squeezed) at each time.
+        t_full: when D_ic reached 1 (s), or None.
+        stalled: at the end D_ic < 1 and the load on the asperity is within 1 % of its
+            yield load 2τ_y(b/2)²/a: the squeeze has stopped, or creeps to a stop, and
+            more time would not bring full contact.
+        params: surface, law and grid, for provenance.
+    """
+
+    t: np.ndarray
+    D_ic: np.ndarray
+    stage: np.ndarray
+    t_full: float | None
+    stalled: bool
+    params: dict = field(default_factory=dict)
+
+    @property
+    def final(self) -> float:
+        return float(self.D_ic[-1])
+
+
+def intimate_contact(law: ShearLaw, surface: RectangularSurface | CantorSurface, pressure, t_end: float, *,
+                     n_steps: int = 100, curve: FlowCurve | None = None) -> ContactHistory:
+    """D_ic(t) for t in [0, ``t_end``] (s) under the contact pressure ``pressure(t)``
+    (Pa, a callable, e.g. :meth:`macro.roller.RollerPass.pressure`), the asperities
+    squeezed by thin-film flow of ``law``; ``n_steps`` output steps."""
+    t_end = _pos("t_end", t_end)
+    if not (isinstance(n_steps, (int, np.integer)) and n_steps >= 1):
+        raise LawError(f"n_steps must be an integer ≥ 1, got {n_steps!r}")
+    curve = curve or FlowCurve(law)
+    grid = np.linspace(0.0, t_end, int(n_steps) + 1)
+    L0 = surface.period
+
+    def p_of(t):
+        p = float(pressure(t))
+        if not (math.isfinite(p) and p >= 0):
+            raise LawError(f"the contact pressure at t = {t:g} s must be finite and ≥ 0, got {p!r} Pa")
+        return p
+
+    ts, D, st = [], [], []
+    t0, t_full, stalled = 0.0, None, False
+    for k, stage in enumerate(surface.stages()):
+        times = np.concatenate([[t0], grid[grid > t0 + 1e-12 * t_end]])
+        if len(times) == 1:
+            times = np.array([t0, t0])
+        load = lambda t, W, N=stage.n_per_L0: p_of(t) * L0 / N  # noqa: E731
+        hist = march(curve, stage.height, 0.5 * stage.width, load, times, W_stop=0.5 * stage.width_end)
+        d = stage.n_per_L0 * 2.0 * hist.W / L0
+        sl = slice(1, None) if ts else slice(None)
+        ts.extend(hist.t[sl])
+        D.extend(d[sl])
+        st.extend([k] * len(hist.t[sl]))
+        if hist.t_stop is None:
+            # stopped, or creeping to a stop: the load has come down to the asperity's yield load
+            stalled = bool(hist.F[-1] > 0 and hist.F_y[-1] >= 0.99 * hist.F[-1])
+            break
+        t0 = float(hist.t_stop)
+    else:
+        t_full = t0
+        rest = grid[grid > t0]
+        ts.extend(rest)
+        D.extend([1.0] * len(rest))
+        st.extend([len(surface.stages()) - 1] * len(rest))
+    D = np.minimum(np.array(D), 1.0)
+    return ContactHistory(t=np.array(ts), D_ic=D, stage=np.array(st), t_full=t_full, stalled=stalled,
+                          params={**surface.describe(), "law": law.describe(), "t_end_s": t_end,
+                                  "n_steps": int(n_steps)})
+
+
+def lee_springer_newtonian(surface: RectangularSurface, eta: float, pressure_integral) -> np.ndarray:
+    """Lee & Springer's closed form D_ic for a Newtonian viscosity ``eta`` (Pa·s) after
+    ∫p dt = ``pressure_integral`` (Pa·s), capped at 1."""
+    eta = _pos("the viscosity", eta)
+    I = np.asarray(pressure_integral, dtype=float)
+    r = surface.period / surface.b0
+    return np.minimum(1.0, (1.0 / r) * (1.0 + 5.0 * r * (surface.a0 / surface.b0) ** 2 * I / eta) ** 0.2)
+
+
+def critical_speed(law: ShearLaw, surface, make_pass, *, lo: float = 1e-5, hi: float = 10.0, rtol: float = 1e-3,
+                   n_steps: int = 60) -> float | None:
+    """The highest placement speed (m/s) at which D_ic still reaches 1 under the roller:
+    ``make_pass(U)`` returns the :class:`~macro.roller.RollerPass` at speed U. D_ic at
+    the end of the pass falls as U grows (less time under the roller), so the speed is
+    found by bisection in log U between ``lo`` and ``hi`` to ``rtol``. None if D_ic does
+    not reach 1 even at ``lo`` (a yield stress or too low a pressure); ``hi`` if it
+    reaches 1 even there."""
+    curve = FlowCurve(law)
+
+    def full(U):
+        rp = make_pass(U)
+        return intimate_contact(law, surface, rp.pressure, rp.t_end, n_steps=n_steps, curve=curve).t_full is not None
+
+    if not full(lo):
+        return None
+    if full(hi):
+        return hi
+    a, b = math.log(lo), math.log(hi)
+    while b - a > rtol:
+        m = 0.5 * (a + b)
+        a, b = (m, b) if full(math.exp(m)) else (a, m)
+    return math.exp(a)
