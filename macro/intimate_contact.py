@@ -169,10 +169,12 @@ class ContactHistory:
 
 
 def intimate_contact(law: ShearLaw, surface: RectangularSurface | CantorSurface, pressure, t_end: float, *,
-                     n_steps: int = 100, curve: FlowCurve | None = None) -> ContactHistory:
+                     n_steps: int = 100, curve: FlowCurve | None = None, max_change: float = 0.005) -> ContactHistory:
     """D_ic(t) for t in [0, ``t_end``] (s) under the contact pressure ``pressure(t)``
     (Pa, a callable, e.g. :meth:`macro.roller.RollerPass.pressure`), the asperities
-    squeezed by thin-film flow of ``law``; ``n_steps`` output steps."""
+    squeezed by thin-film flow of ``law``; ``n_steps`` output steps, sub-steps that
+    change the asperity height or load by at most ``max_change``
+    (:func:`macro.thin_film.march`)."""
     t_end = _pos("t_end", t_end)
     if not (isinstance(n_steps, (int, np.integer)) and n_steps >= 1):
         raise LawError(f"n_steps must be an integer ≥ 1, got {n_steps!r}")
@@ -193,7 +195,8 @@ def intimate_contact(law: ShearLaw, surface: RectangularSurface | CantorSurface,
         if len(times) == 1:
             times = np.array([t0, t0])
         load = lambda t, W, N=stage.n_per_L0: p_of(t) * L0 / N  # noqa: E731
-        hist = march(curve, stage.height, 0.5 * stage.width, load, times, W_stop=0.5 * stage.width_end)
+        hist = march(curve, stage.height, 0.5 * stage.width, load, times, W_stop=0.5 * stage.width_end,
+                     max_change=max_change)
         d = stage.n_per_L0 * 2.0 * hist.W / L0
         sl = slice(1, None) if ts else slice(None)
         ts.extend(hist.t[sl])

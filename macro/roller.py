@@ -152,6 +152,13 @@ class RollerPass:
         """Contact pressure p(t) (Pa) on the tape, 0 outside the contact."""
         if self.kind != "pressure":
             raise LawError("a rigid roller prescribes the gap, not the pressure: use gap(t)")
+        if isinstance(t, (float, int)):  # the squeeze integrators' scalar calls, without numpy
+            if not 0.0 <= t <= self.t_end:
+                return 0.0
+            if self.profile == "uniform":
+                return self.mean_pressure
+            xi = min(max(2.0 * t / self.t_end - 1.0, -1.0), 1.0)
+            return 4.0 * self.mean_pressure / math.pi * math.sqrt(1.0 - xi * xi)
         t = np.asarray(t, dtype=float)
         inside = (t >= 0) & (t <= self.t_end)
         if self.profile == "uniform":

@@ -300,6 +300,8 @@ def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_st
     interpolated within the sub-step) and the history ends at that instant."""
     law = curve.law
     A = W0 * h0
+    if not (0 < max_change <= 0.1):
+        raise LawError(f"max_change must lie in (0, 0.1], got {max_change!r}")
 
     def speed(h, t):
         W = A / h
@@ -321,6 +323,7 @@ def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_st
     span = float(ts[-1] - ts[0]) or 1.0
     for i in range(1, len(ts)):
         tt, t = float(ts[i - 1]), float(ts[i])
+        t_prev = tt
         while tt < t - 1e-15 * span:
             v0 = speed(h, tt)[0]
             dt = min(t - tt, max_change * h / v0) if v0 > 0 else t - tt
@@ -329,7 +332,7 @@ def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_st
                 h1 = h - dt * v0
                 v1, F1 = speed(max(h1, 1e-3 * h), tt + dt)
                 small_h = dt * v1 <= 1.01 * max_change * h
-                small_F = abs(F1 - F0) <= 2 * max_change * max(F0, F1) or dt <= 1e-3 * (t - tt)
+                small_F = abs(F1 - F0) <= 2 * max_change * max(F0, F1) or dt <= 1e-3 * (t - t_prev)
                 if (small_h and small_F) or dt <= 1e-9 * span:
                     break
                 dt = max(max_change * h / v1, 0.25 * dt) if not small_h else 0.5 * dt
@@ -352,22 +355,23 @@ def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_st
 
 
 def squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, *, n_steps: int = 200,
-                       curve: FlowCurve | None = None) -> SqueezeHistory:
+                       curve: FlowCurve | None = None, max_change: float = 0.005) -> SqueezeHistory:
     """The strip under a load history ``load(t)`` (N/m, ≥ 0) for t in [0, t_end] (s),
     its volume kept (W h = W₀ h₀). At each instant V solves F(h, W, V) = load(t): zero
     while the load is below the yield load F_y = 2 τ_y W²/h (the tape does not flow).
     h is advanced by the trapezoidal rule (Heun) on ``n_steps`` steps, each cut into
-    sub-steps so that h changes by at most 0.5 % in one (:func:`march`)."""
+    sub-steps so that h and the load change by at most ``max_change`` (0.5 %) in one
+    (:func:`march`)."""
     h0 = float(_check_positive("h0", h0))
     W0 = float(_check_positive("W0", W0))
     t_end = float(_check_positive("t_end", t_end))
     n_steps = _check_steps(n_steps)
     curve = curve or FlowCurve(law)
-    return march(curve, h0, W0, lambda t, W: load(t), np.linspace(0.0, t_end, n_steps + 1))
+    return march(curve, h0, W0, lambda t, W: load(t), np.linspace(0.0, t_end, n_steps + 1), max_change=max_change)
 
 
 def squeeze_under_pressure(law: ShearLaw, h0: float, W0: float, pressure, t_end: float, *, n_steps: int = 200,
-                           curve: FlowCurve | None = None) -> SqueezeHistory:
+                           curve: FlowCurve | None = None, max_change: float = 0.005) -> SqueezeHistory:
     """The strip under a mean contact pressure history ``pressure(t)`` (Pa, ≥ 0) for t in
     [0, t_end] (s): a compliant roller that presses on the whole current width, so the
     load is F = 2 W(t) p(t) (N/m) and grows as the tape spreads. The tape flows while
@@ -378,7 +382,8 @@ def squeeze_under_pressure(law: ShearLaw, h0: float, W0: float, pressure, t_end:
     t_end = float(_check_positive("t_end", t_end))
     n_steps = _check_steps(n_steps)
     curve = curve or FlowCurve(law)
-    return march(curve, h0, W0, lambda t, W: 2.0 * W * pressure(t), np.linspace(0.0, t_end, n_steps + 1))
+    return march(curve, h0, W0, lambda t, W: 2.0 * W * pressure(t), np.linspace(0.0, t_end, n_steps + 1),
+                 max_change=max_change)
 
 
 def squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps: int = 200, gap_rate=None,

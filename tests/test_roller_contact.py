@@ -230,3 +230,33 @@ def test_half_the_thickness_squeezed_out_and_rates_to_2500():
     assert res.h[-1] == pytest.approx(H / 2, rel=3e-3) and res.W[-1] == pytest.approx(2 * W, rel=3e-3)
     assert res.gamma_dot_max.max() > 2500  # wall rates through the range the paper quotes
     assert np.all(np.isfinite(res.gamma_dot_max))
+
+
+# --- the shipped table and the example -----------------------------------------------------
+
+def test_shipped_table_is_the_paper_sweeps_table():
+    from conftest import ROOT
+
+    from macro.data import shipped_table
+
+    bench = ROOT / "bench" / "results" / "rve_paper" / "table.h5"
+    assert shipped_table().read_bytes() == bench.read_bytes()  # one table, two places: kept identical
+
+
+def test_atp_squeeze_example(tmp_path):
+    import json
+    import sys
+
+    from conftest import ROOT, run_cmd
+
+    out = tmp_path / "atp"
+    p = run_cmd([sys.executable, str(ROOT / "examples" / "atp_squeeze.py"), "--quick", "--out", str(out)])
+    s = json.loads((out / "summary.json").read_text())
+    narrow = s["tapes"]["6.35 mm"]
+    # 180 kPa is below the table law's σ_y of a 6.35 mm tape: it does not spread; the Newtonian tape does
+    assert narrow["table law"]["sigma_y_Pa"] > 180e3 and narrow["table law"]["thickness_reduction"] == 0.0
+    assert narrow["Newtonian"]["thickness_reduction"] > 0
+    assert s["tapes"]["12.7 mm"]["table law"]["sigma_y_Pa"] == pytest.approx(2 * narrow["table law"]["sigma_y_Pa"])
+    win = ProcessWindow.load(out / "window_table.h5")
+    assert win.D_ic.shape == (4, 4) and (out / "window.png").stat().st_size > 20_000
+    assert (out / "pass.png").stat().st_size > 10_000 and "pressure for D_ic = 1" in p.stdout
