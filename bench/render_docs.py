@@ -311,6 +311,79 @@ def rve() -> str:
     return "\n".join(L)
 
 
+def macro() -> str:
+    """The macro page: thin-film error against run time, speed, and the ATP process figures."""
+    lad, atp = load("thin_film_ladder"), load("atp_process")
+    if lad is None and atp is None:
+        return ""
+    L = ["# macro: roller pass, intimate contact and process window (measured)", "",
+         "Rendered by `bench/render_docs.py` from `bench/results/thin_film_ladder.json` "
+         "(`.venv/bin/python bench/thin_film_ladder.py`) and `bench/results/atp_process.json` "
+         "(`.venv/bin/python bench/atp_process.py`, which runs `examples/atp_squeeze.py` on the shipped "
+         "paper-resolution table).", ""]
+    if atp:
+        L += ["## The table law against a Newtonian law under the roller", "",
+              f"Table law: τ_y = {atp['tau_y_Pa']:.4g} Pa below {atp['rate_y_1_per_s']:.3g} 1/s, the viscous RVE "
+              f"branch above. Newtonian comparison: η = {atp['eta_newtonian_Pa_s']:.4g} Pa·s (the table at "
+              f"100 1/s). Compliant roller {atp['pressure_Pa'] / 1e3:.0f} kPa (uniform over the Hertz footprint of "
+              f"a 30 mm roller, E* = 4 MPa), {atp['speed_m_per_s']:g} m/s; tape 0.14 mm thick; asperities "
+              "a₀ = 5 µm, b₀ = w₀ = 20 µm (illustrative). Rigid roller: gap 10 % below the tape thickness, "
+              "same radius and speed.", "",
+              "| tape | law | σ_y (kPa) | thickness reduction | spreading | peak wall rate (1/s) | D_ic after the "
+              "pass | rigid roller: peak pressure (MPa) | rigid roller: peak wall rate (1/s) |",
+              "|---|---|---|---|---|---|---|---|---|"]
+        for tname, rows in atp["tapes"].items():
+            for lname, r in rows.items():
+                L.append(f"| {tname} | {lname} | {r['sigma_y_Pa'] / 1e3:.1f} | {100 * r['thickness_reduction']:.3f} % "
+                         f"| {100 * r['spreading']:.3f} % | {r['peak_wall_rate_1_per_s']:.3g} | {r['D_ic']:.3f} | "
+                         f"{r['rigid_peak_pressure_Pa'] / 1e6:.4g} | {r['rigid_peak_wall_rate_1_per_s']:.4g} |")
+        w = atp["window"]
+        L += ["", "Least mean roller pressure for D_ic = 1 in one pass (6.35 mm tape; – where the Hertz footprint of "
+              "this roller runs out before full contact, p > πE*/8):", "",
+              "| speed (m/s) | " + " | ".join(w) + " |", "|---|" + "---|" * len(w)]
+        names = list(w)
+        for i, U in enumerate(w[names[0]]["speeds_m_per_s"]):
+            cells = []
+            for n in names:
+                p = w[n]["required_pressure_Pa"][i]
+                cells.append("–" if p is None else f"{p / 1e3:.1f} kPa")
+            L.append(f"| {U:.4g} | " + " | ".join(cells) + " |")
+        L += ["", "Window of 10 × 10 passes with the pressure search at 10 speeds: "
+              + ", ".join(f"{n} {w[n]['wall_s']:.2f} s" for n in names) + ".", "",
+              "![process window](../../bench/results/atp/window.png)", "",
+              "![one pass](../../bench/results/atp/pass.png)", ""]
+    if lad:
+        L += ["## Thin film: error against run time", "",
+              "(a) Flow-curve resolution: the tabulated inversion of the load (closing speed from the load) against "
+              "the exact quadrature of `thin_film.squeeze`, closing speeds 1e-8 … 1e-2 m/s.", "",
+              "| points n | " + " | ".join(f"{k}: max rel. error of V | {k}: build (ms)" for k in lad["curve_resolution"])
+              + " |", "|---|" + "---|---|" * len(lad["curve_resolution"])]
+        keys = list(lad["curve_resolution"])
+        for i, r0 in enumerate(lad["curve_resolution"][keys[0]]):
+            L.append(f"| {r0['n']} | " + " | ".join(
+                f"{lad['curve_resolution'][k][i]['max_rel_error_V']:.2e} | {lad['curve_resolution'][k][i]['build_s'] * 1e3:.1f}"
+                for k in keys) + " |")
+        ref = lad["reference"]
+        L += ["", f"(b) Sub-step ladder of one pass at {ref['speed_m_per_s']:g} m/s under a Hertzian pressure (table law; "
+              f"{ref['pressure_thickness_Pa'] / 1e6:g} MPa for the thickness, h/h₀ = {ref['h_end_over_h0']:.4f}; "
+              f"{ref['pressure_contact_Pa'] / 1e3:g} kPa for the contact, D_ic = {ref['D_ic']:.4f}); errors against "
+              "the finest rung (max_change 2.5e-4), and the Newtonian D_ic against Lee & Springer's closed form "
+              f"({ref['lee_springer_D_ic']:.5f}). The default is max_change = 0.005.", "",
+              "| max_change | h_end error | wall (ms) | D_ic error | wall (ms) | Newtonian D_ic − closed form |",
+              "|---|---|---|---|---|---|"]
+        for r in lad["step_ladder"]:
+            L.append(f"| {r['max_change']:g} | {r['h_end_error']:.2e} | {r['squeeze_s'] * 1e3:.1f} | "
+                     f"{r['D_ic_error']:.2e} | {r['contact_s'] * 1e3:.1f} | {r['D_ic_newtonian_error_vs_closed_form']:.2e} |")
+        o1, o2 = lad.get("observed_order_h_end_error"), lad.get("observed_order_D_ic_newtonian_error_vs_closed_form")
+        L += ["", f"Observed order in max_change: h_end {o1:.2f}, Newtonian D_ic {o2:.2f}.", "",
+              f"(c) Speed: one default pass (squeeze + contact, 180 kPa, 0.1 m/s, 40 output steps) "
+              f"{lad['pass_s'] * 1e3:.1f} ms (target ≤ {lad['targets']['pass_s'] * 1e3:.0f} ms); a 10 × 10 window "
+              f"{lad['window_100_s']:.2f} s, {lad['window_100_with_required_s']:.2f} s with the pressure for full "
+              f"contact at 10 speeds (target ≤ {lad['targets']['window_100_s']:.0f} s). Warm (after the first flow "
+              "curve).", "", "![thin-film ladders](thin_film_ladder.png)", ""]
+    return "\n".join(L)
+
+
 if __name__ == "__main__":
     import sys
 
@@ -318,7 +391,7 @@ if __name__ == "__main__":
     from micro.io import atomic_path
 
     DOCS.mkdir(parents=True, exist_ok=True)
-    for name, fn in (("melt", melt), ("two_fibre", two_fibre), ("rve", rve)):
+    for name, fn in (("melt", melt), ("two_fibre", two_fibre), ("rve", rve), ("macro", macro)):
         text = fn()
         if text:
             with atomic_path(DOCS / f"{name}.md") as tmp:

@@ -93,8 +93,10 @@ for lname, law in laws.items():
     print(f"\nwindow ({lname}, {n} x {n} in {wins[lname].wall_s:.2f} s): pressure for D_ic = 1 by speed")
     for U, p in zip(speeds, wins[lname].required_pressure):
         print(f"   U = {U:7.4f} m/s: {'beyond the Hertz range of this roller' if not np.isfinite(p) else f'{p / 1e3:8.1f} kPa'}")
-summary["window"] = {lname: {"speeds_m_per_s": w.speeds, "required_pressure_Pa": w.required_pressure,
-                             "wall_s": w.wall_s} for lname, w in wins.items()}
+summary["window"] = {lname: {"speeds_m_per_s": w.speeds, "wall_s": w.wall_s,
+                             "required_pressure_Pa": [float(p) if np.isfinite(p) else None  # None: out of reach
+                                                      for p in w.required_pressure]}
+                     for lname, w in wins.items()}
 wins["table law"].save(out / "window_table.h5")
 wins["Newtonian"].save(out / "window_newtonian.h5")
 plot_process_window(wins["table law"], out / "window.png", reference=wins["Newtonian"])

@@ -14,6 +14,12 @@ import numpy as np
 __all__ = ["atomic_path", "write_json", "read_commented_csv", "write_h5_record", "read_h5_record"]
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 @contextmanager
 def atomic_path(path, suffix: str | None = None):
     """Yield a temporary path beside ``path``; on success rename it to ``path``.
@@ -29,6 +35,7 @@ def atomic_path(path, suffix: str | None = None):
     os.close(fd)
     try:
         yield Path(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; a result file is as readable as any other
         os.replace(tmp, path)
     except BaseException:
         try:

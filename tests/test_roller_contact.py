@@ -260,3 +260,22 @@ def test_atp_squeeze_example(tmp_path):
     win = ProcessWindow.load(out / "window_table.h5")
     assert win.D_ic.shape == (4, 4) and (out / "window.png").stat().st_size > 20_000
     assert (out / "pass.png").stat().st_size > 10_000 and "pressure for D_ic = 1" in p.stdout
+
+
+def test_atomic_writes_leave_a_readable_file_and_nothing_on_failure(tmp_path):
+    import os
+    import stat
+
+    from micro.io import atomic_path
+
+    target = tmp_path / "r.json"
+    with atomic_path(target) as tmp:
+        tmp.write_text("{}")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert stat.S_IMODE(target.stat().st_mode) == 0o666 & ~mask  # not the private mode of mkstemp
+    with pytest.raises(RuntimeError):
+        with atomic_path(target) as tmp:
+            tmp.write_text("half")
+            raise RuntimeError("interrupted")
+    assert target.read_text() == "{}" and [p.name for p in tmp_path.iterdir()] == ["r.json"]
