@@ -637,17 +637,17 @@ def run_rve(setup: RVESetup | None = None, *, law="maxwell", rates=DEFAULT_RATES
         model.close()
 
 
-def _inputs_key(setup: RVESetup, law: MeltLaw, mesh, rates, analysis: str, n_steps: int) -> str:
-    """A digest of every input of one arrangement's sweep and the library version."""
+def _inputs_key(setup: RVESetup, law: MeltLaw, mesh, analysis: str, n_steps: int) -> str:
+    """A digest of every input of one arrangement's sweep but the rates (each rate is a
+    run of its own, cached by :mod:`micro.rates`), and the library version."""
     import hashlib
 
     from . import __version__
 
     name, spec = _mesh_spec(mesh)
     blob = json.dumps({"setup": setup.describe(), "law": law.parameters(), "mesh": asdict(spec),
-                       "rates": [float(r) for r in np.atleast_1d(rates)], "analysis": analysis,
-                       "n_steps": int(n_steps) if analysis == "transient" else 0, "version": __version__},
-                      sort_keys=True, default=float)
+                       "analysis": analysis, "n_steps": int(n_steps) if analysis == "transient" else 0,
+                       "version": __version__}, sort_keys=True, default=float)
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
@@ -659,14 +659,19 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
     The ranks of ``comm`` form groups of ``group_size`` (default: all ranks in one
     group, which then splits each mesh); the groups take the seeds in turn. With
     ``out_dir``, every arrangement is written as it completes (``rve_seed<N>.h5``,
-    atomically) with a digest of its inputs, and a later call with the same inputs loads
-    it instead of computing it again: an interrupted run resumes from the arrangements
-    it finished.
+    atomically) with a digest of its inputs but the rates. A later call with the same
+    inputs loads it and computes only the rates it does not hold (merged into the file):
+    a rate is never computed twice, and an interrupted run resumes from the
+    arrangements it finished. (A new rate still costs the arrangement's mesh and
+    factorisation, which is most of an arrangement's time.)
 
     Returns:
         (results, info): the :class:`RVEResult` per seed (in the order given, on every
-        rank) and {'computed': seeds, 'loaded': seeds}.
+        rank) and {'computed': seeds run at all, 'loaded': seeds taken whole from
+        ``out_dir``, 'rates_computed': {seed: number of rates run}}.
     """
+    from .rates import merge_rates, missing_rates, select_rates
+
     from pathlib import Path
 
     from ._dolfinx import MPI
@@ -684,11 +689,12 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
     law_obj = resolve_law(law)
     out_dir = Path(out_dir) if out_dir is not None else None
     mine = {}
-    computed, loaded = [], []
+    computed, loaded, n_rates = [], [], {}
+    rates = np.atleast_1d(np.asarray(rates, dtype=float))
     try:
         for seed in seeds[colour::n_groups]:
             setup = RVESetup(cell=rve_cell(seed), seed=seed, **(setup_kw or {}))
-            key = _inputs_key(setup, law_obj, mesh, rates, analysis, n_steps)
+            key = _inputs_key(setup, law_obj, mesh, analysis, n_steps)
             path = out_dir / f"rve_seed{seed}.h5" if out_dir is not None else None
             old = None
             if path is not None and sub.rank == 0 and path.is_file():  # the group's root decides
@@ -699,30 +705,37 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
                 if old is not None and old.provenance.get("inputs_key") != key:
                     old = None
             old = sub.bcast(old, root=0)
-            if old is not None:
-                mine[seed] = old
+            todo = missing_rates(old, rates)
+            if todo.size == 0:
+                mine[seed] = select_rates(old, rates)
                 loaded.append(seed)
+                n_rates[seed] = 0
                 log.info("arrangement %d: loaded from %s", seed, path)
                 continue
             model = RVEModel(setup, law=law_obj, mesh=mesh, analysis=analysis, n_steps=n_steps, comm=sub)
             try:
-                res = model.run(rates, show_progress=show_progress)
+                res = model.run(todo, show_progress=show_progress)
             finally:
                 model.close()
             res.provenance["inputs_key"] = key
             res.provenance["group"] = {"groups": n_groups, "ranks_per_group": gs}
+            res = merge_rates(old, res)
+            res.provenance["inputs_key"] = key
             if path is not None and sub.rank == 0:
                 res.save(path)
-            mine[seed] = res
+            mine[seed] = select_rates(res, rates)
             computed.append(seed)
+            n_rates[seed] = int(todo.size)
     finally:
         sub.Free()
     # every group's rank 0 holds its results: share them with every rank
-    parts = comm.allgather((mine if comm.rank % gs == 0 else {}, computed if comm.rank % gs == 0 else [],
-                            loaded if comm.rank % gs == 0 else []))
-    allres, info = {}, {"computed": [], "loaded": []}
-    for m, c, lo in parts:
+    root = comm.rank % gs == 0
+    parts = comm.allgather((mine if root else {}, computed if root else [], loaded if root else [],
+                            n_rates if root else {}))
+    allres, info = {}, {"computed": [], "loaded": [], "rates_computed": {}}
+    for m, c, lo, nr in parts:
         allres.update(m)
         info["computed"] += c
         info["loaded"] += lo
+        info["rates_computed"].update(nr)
     return [allres[s] for s in seeds], info

@@ -226,20 +226,32 @@ def test_arrangements_are_written_as_they_finish_and_resumed(tmp_path):
     rates = [0.01, 1.0, 1000.0]
     tmp_path = COMM.bcast(tmp_path, root=0)  # one folder for all ranks
     res, info = run_arrangements([0, 1], mesh="coarse", rates=rates, out_dir=tmp_path, show_progress=False)
-    assert info == {"computed": [0, 1], "loaded": []}
+    assert info == {"computed": [0, 1], "loaded": [], "rates_computed": {0: 3, 1: 3}}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rve_seed0.h5", "rve_seed1.h5"]  # no temporary left
     COMM.barrier()
     if COMM.rank == 0:
         (tmp_path / "rve_seed1.h5").unlink()  # as if interrupted before the second finished
     COMM.barrier()
     again, info = run_arrangements([0, 1], mesh="coarse", rates=rates, out_dir=tmp_path, show_progress=False)
-    assert info == {"computed": [1], "loaded": [0]}
+    assert info == {"computed": [1], "loaded": [0], "rates_computed": {0: 0, 1: 3}}
     for a, b in zip(res, again):
         np.testing.assert_allclose(b.eta_RVE, a.eta_RVE, rtol=1e-12)
+    # a subset of the rates is all cached; a new rate is the only one run, and merged into the file
+    sub, info = run_arrangements([0], mesh="coarse", rates=[1000.0, 0.01], out_dir=tmp_path, show_progress=False)
+    assert info["rates_computed"] == {0: 0} and np.allclose(sub[0].gamma_dot, [1000.0, 0.01])
+    np.testing.assert_allclose(sub[0].eta_RVE, res[0].eta_RVE[[2, 0]], rtol=1e-12)
+    more, info = run_arrangements([0], mesh="coarse", rates=[0.01, 4.0, 1000.0], out_dir=tmp_path,
+                                  show_progress=False)
+    assert info["rates_computed"] == {0: 1} and np.allclose(more[0].gamma_dot, [0.01, 4.0, 1000.0])
+    np.testing.assert_allclose(more[0].eta_RVE[[0, 2]], res[0].eta_RVE[[0, 2]], rtol=1e-12)
+    COMM.barrier()
+    from micro.rve import RVEResult
+
+    assert np.allclose(RVEResult.load(tmp_path / "rve_seed0.h5").gamma_dot, [0.01, 1.0, 4.0, 1000.0])
     # other inputs (another F_s) are not taken from the cache
     _, info = run_arrangements([0], mesh="coarse", rates=rates, out_dir=tmp_path, setup_kw={"F_s": 0.02},
                                show_progress=False)
-    assert info == {"computed": [0], "loaded": []}
+    assert info == {"computed": [0], "loaded": [], "rates_computed": {0: 3}}
 
 
 def test_periodic_mode_with_springs_spans_force_free_to_affine():
