@@ -440,6 +440,12 @@ class RVEModel:
             a = np.zeros(n) if frame is None else frame
             sol = solve_threshold_springs_floating(R, b + R @ a, Fs, S)  # springs resist U − a (rigid-plastic)
             return sol.U + a, sol.spring_force, sol.sliding
+        if not np.any(Fs > 0):  # no spring resists: the melt force alone vanishes, no friction solve
+            U = np.linalg.solve(R, -b)
+            sliding = np.zeros(n, dtype=bool)
+            if st.springs:  # springs with no threshold: every fibre is free to move
+                sliding.reshape(-1, dpf)[:, :2] = True
+            return U, np.zeros(n), sliding
         sol = solve_threshold_springs(R, b, Fs, stiffness=kappa, previous=z_prev)
         sliding = sol.sliding.copy()
         if st.springs and st.F_s == 0:  # springs with no threshold: every fibre is free to move

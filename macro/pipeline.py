@@ -1,0 +1,370 @@
+"""The one place that runs a scene: melt → micro experiments → table → macro process.
+
+:func:`run_scene` runs the stages a scene (:mod:`macro.scene`) asks for and no
+others. The micro solvers (and DOLFINx) are imported here, lazily, only when the scene
+has a ``[two_fibre]`` with polymer, an ``[rve]`` or an ``[fe]`` section; a
+macro-only scene runs on numpy, scipy and h5py.
+
+Caching. Every micro sweep is cached under ``cache_dir`` with a key made of every
+input but the rates and the library version; a file holds the rates computed so far,
+and a run computes only the rates it lacks (:mod:`micro.rates`), saving as it goes, so
+an interrupted sweep resumes. The two-fibre sweep is saved every few rates; the RVE
+sweep per arrangement (its rates share one factorisation). Output files are written
+atomically.
+
+MPI. Under ``mpiexec -n N`` the RVE arrangements are split over the ranks (groups of
+``[rve] group_size`` ranks, one by default) and gathered into one table, the same as
+the serial one; the two-fibre mesh is split over all ranks; the macro stages and the
+report run on rank 0.
+
+Units: as in :mod:`macro.scene`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .scene import Scene, SceneError, expand_rates, load_scene
+
+__all__ = ["RunResult", "run_scene", "default_cache_dir"]
+
+log = logging.getLogger(__name__)
+
+
+def default_cache_dir() -> Path:
+    """``$CFPEEK_CACHE``, else ``$XDG_CACHE_HOME/cfpeek``, else ``~/.cache/cfpeek``."""
+    if os.environ.get("CFPEEK_CACHE"):
+        return Path(os.environ["CFPEEK_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "cfpeek"
+
+
+def _digest(obj) -> str:
+    from . import __version__ as macro_version
+    from micro import __version__ as micro_version
+
+    blob = json.dumps({"inputs": obj, "versions": [micro_version, macro_version]}, sort_keys=True, default=float)
+    return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+@dataclass
+class RunResult:
+    """What a scene run produced.
+
+    Attributes:
+        scene: the validated scene; out: the output folder; status: "ok".
+        melt: the melt law's parameters (or None); two_fibre: {variant: TwoFibreResult};
+        rve: [RVEResult] per seed; table: the RheologyTable (or None);
+        process: {"passes": {...}, "windows": {...}, "sigma_y": {...}} (or None);
+        fe: the FE history (or None);
+        computed: what was computed and what came from the cache, per stage;
+        wall_s: run time per stage (s); files: what was written; provenance.
+    """
+
+    scene: Scene
+    out: Path
+    status: str = "ok"
+    melt: dict | None = None
+    two_fibre: dict = field(default_factory=dict)
+    rve: list = field(default_factory=list)
+    table: object | None = None
+    process: dict | None = None
+    fe: object | None = None
+    computed: dict = field(default_factory=dict)
+    wall_s: dict = field(default_factory=dict)
+    files: list = field(default_factory=list)
+    provenance: dict = field(default_factory=dict)
+
+
+# --- stages ------------------------------------------------------------------------------
+
+def _melt_law(scene: Scene):
+    from micro.calibration import fit, peek_380C
+    from micro.melt import Newtonian
+
+    m = scene["melt"]
+    if m["law"] == "newtonian":
+        return Newtonian(m["eta"]), {"law": "newtonian", "eta_Pa_s": m["eta"]}
+    if m["data"] is not None:
+        p = Path(m["data"])
+        if not p.is_file():
+            raise SceneError(f"{scene.source}: [melt] data: no such file {p}")
+        res = fit(m["law"], p)
+        return res.law, {"law": m["law"], "fitted_to": str(p), "parameters": res.law.parameters()}
+    law = peek_380C(m["law"])
+    return law, {"law": m["law"], "parameters": law.parameters()}
+
+
+def _two_fibre(scene: Scene, law, cache: Path, comm, progress: bool) -> tuple[dict, dict]:
+    from micro.rates import merge_rates, missing_rates, select_rates
+    from micro.two_fibre import DEFAULT_MESH, TwoFibreModel, TwoFibreResult, TwoFibreSetup
+
+    c = scene["two_fibre"]
+    rates = expand_rates(c["rates"])
+    mesh = None
+    if c["polymer"]:  # without melt there is no mesh to make
+        from micro.mesh import MeshSpec
+
+        mesh = MeshSpec(h_max=0.2, h_min=0.02, gap_elements=1.0) if c["mesh"] == "coarse" else DEFAULT_MESH
+    base = TwoFibreSetup(polymer=c["polymer"], F_N=c["F_N"], mu_f=c["mu_f"], d_cl=c["d_cl"])
+    out, info = {}, {}
+    models = {}
+    rank0 = comm is None or comm.rank == 0
+    try:
+        for variant in c["variants"]:
+            friction = "spring" if variant == "spring" else "coulomb"
+            analysis = "transient" if variant == "transient" else "quasi-steady"
+            if not c["polymer"] and analysis == "transient":
+                continue  # without melt there is nothing in time to follow
+            setup = TwoFibreSetup(**{**asdict(base), "friction": friction})
+            key = _digest({"two_fibre": asdict(setup), "law": law.parameters() if c["polymer"] else None,
+                           "mesh": asdict(mesh) if c["polymer"] else None, "analysis": analysis,
+                           "n_steps": c["n_steps"] if analysis == "transient" else 0})
+            path = cache / "two_fibre" / f"{variant}_{key}.h5"
+            old = None
+            if path.is_file():
+                try:
+                    old = TwoFibreResult.load(path)
+                except (OSError, ValueError, KeyError):
+                    old = None
+            if comm is not None:
+                old = comm.bcast(old if rank0 else None, root=0)
+            todo = missing_rates(old, rates)
+            if todo.size:
+                mkey = (analysis,)
+                if mkey not in models:
+                    models[mkey] = TwoFibreModel(base, law=law, mesh=mesh, analysis=analysis, n_steps=c["n_steps"],
+                                                 comm=comm)
+                for chunk in np.array_split(todo, max(1, int(np.ceil(todo.size / 4)))):  # saved every few rates
+                    new = models[mkey].run(chunk, friction=friction, show_progress=progress)
+                    new.provenance["inputs_key"] = key
+                    old = merge_rates(old, new)
+                    if rank0:
+                        old.save(path)
+            out[variant] = select_rates(old, rates)
+            info[variant] = {"rates_computed": int(todo.size), "rates_cached": int(rates.size - todo.size),
+                             "cache": str(path)}
+    finally:
+        for m in models.values():
+            m.close()
+    return out, info
+
+
+def _rve(scene: Scene, law, cache: Path, comm, progress: bool):
+    from micro.rve import run_arrangements
+
+    c = scene["rve"]
+    rates = expand_rates(c["rates"])
+    setup_kw = {"springs": c["springs"], "F_s": c["F_s"], "loading": c["loading"]}
+    key = _digest({"rve": setup_kw, "law": law.parameters(), "mesh": c["mesh"], "analysis": c["analysis"],
+                   "n_steps": c["n_steps"] if c["analysis"] == "transient" else 0})
+    folder = cache / "rve" / key
+    gs = c["group_size"] or (1 if comm is not None and comm.size > 1 else None)
+    if gs is not None and comm is not None and comm.size % gs:
+        raise SceneError(f"{scene.source}: [rve] group_size = {gs} does not divide the {comm.size} MPI ranks")
+    runs, info = run_arrangements(c["seeds"], law=law, rates=rates, mesh=c["mesh"], analysis=c["analysis"],
+                                  n_steps=c["n_steps"], setup_kw=setup_kw, out_dir=folder, group_size=gs, comm=comm,
+                                  show_progress=progress)
+    info = {**info, "cache": str(folder)}
+    return runs, info
+
+
+def _table(scene: Scene, runs):
+    from micro.table import RheologyTable, TableError
+
+    src = scene["table"]["source"]
+    if src == "rve":
+        return RheologyTable.from_results(runs), "computed from [rve]"
+    if src == "shipped":
+        from .data import shipped_table
+
+        return RheologyTable.load(shipped_table()), "shipped (macro/data/rve_paper_table.h5)"
+    p = Path(src)
+    if not p.is_file():
+        raise SceneError(f"{scene.source}: [table] source: no such table file {p}")
+    try:
+        return RheologyTable.load(p), str(p)
+    except (TableError, OSError, ValueError, KeyError) as e:
+        raise SceneError(f"{scene.source}: [table] source: {p} is not a readable rheology table ({e})") from None
+
+
+def _surface(c):
+    from .intimate_contact import CantorSurface, RectangularSurface
+
+    s = c["surface"]
+    if s["kind"] == "rectangular":
+        return RectangularSurface(a0=s["a0"], b0=s["b0"], w0=s["w0"])
+    if s["kind"] == "cantor":
+        return CantorSurface(D=s["D"], f=s["f"], h0=s["h0"], L0=s["L0"], n_gen=s["n_gen"])
+    return None
+
+
+def _laws(scene: Scene, table, stage: str):
+    from .laws import Newtonian, TableLaw
+
+    law = TableLaw.from_table(table, sigma=scene["table"]["sigma"])
+    laws = {"table law": law}
+    if stage == "process" and scene["process"]["newtonian"]:
+        rate = scene["process"]["newtonian_rate"]
+        laws["Newtonian"] = Newtonian(float(law.eta(np.array([rate]))[0]))
+    return laws
+
+
+def _process(scene: Scene, table, out: Path) -> tuple[dict, list]:
+    from .laws import LawError
+    from .plots import plot_process_window, plot_roller_pass
+    from .process_window import pass_at, process_window
+    from .roller import RigidRoller, Tape, roller_pass
+    from .thin_film import squeeze_under_gap
+
+    c = scene["process"]
+    laws = _laws(scene, table, "process")
+    surface = _surface(c)
+    roller_kw = {k: c["roller"][k] for k in ("radius", "modulus", "profile")}
+    if c["roller"]["contact_length"] is not None:
+        roller_kw["contact_length"] = c["roller"]["contact_length"]
+    files, passes, rows = [], {}, {}
+    for w in c["widths"]:
+        tape = Tape(c["thickness"], w)
+        tname = f"{w * 1e3:g} mm"
+        rows[tname] = {}
+        for lname, law in laws.items():
+            try:
+                r = pass_at(law, tape, c["pressure"], c["speed"], surface=surface, roller_kw=roller_kw,
+                            n_steps=c["n_steps"])
+                rp = roller_pass(RigidRoller(gap=(1 - c["rigid_gap_reduction"]) * tape.thickness,
+                                             radius=c["roller"]["radius"]), tape, c["speed"])
+                rig = squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"],
+                                        gap_rate=rp.gap_rate)
+            except LawError as e:
+                raise SceneError(f"{scene.source}: [process] the {tname} tape with the {lname}: {e}") from None
+            sq, ic = r["squeeze"], r["contact"]
+            rows[tname][lname] = {
+                "sigma_y_Pa": law.tau_y * tape.half_width / tape.thickness,
+                "thickness_reduction": float(1 - sq.h[-1] / sq.h[0]), "spreading": float(sq.W[-1] / sq.W[0] - 1),
+                "peak_wall_rate_1_per_s": float(sq.gamma_dot_max.max()),
+                "D_ic": None if ic is None else ic.final,
+                "time_under_roller_s": r["pass"].t_end, "contact_length_m": r["pass"].contact_length,
+                "rigid_peak_pressure_Pa": float(np.max(rig.F / (2 * rig.W))),
+                "rigid_peak_wall_rate_1_per_s": float(rig.gamma_dot_max.max())}
+            if w == c["widths"][0]:
+                passes[lname] = r
+    tape = Tape(c["thickness"], c["widths"][0])
+    speeds, pressures = expand_rates(c["speeds"]), expand_rates(c["pressures"])
+    windows = {}
+    for lname, law in laws.items():
+        windows[lname] = process_window(law, tape, speeds, pressures, surface=surface, roller_kw=roller_kw,
+                                        n_steps=c["n_steps"], find_required=surface is not None)
+        p = windows[lname].save(out / f"window_{lname.split()[0].lower()}.h5")
+        files.append(p)
+    files.append(plot_process_window(windows["table law"], out / "window.png", reference=windows.get("Newtonian")))
+    files.append(plot_roller_pass(passes, out / "pass.png"))
+    summary = {"passes": rows, "windows": {k: {"speeds_m_per_s": w.speeds,
+                                               "required_pressure_Pa": w.required_pressure,
+                                               "sigma_y_Pa": w.sigma_y, "wall_s": w.wall_s}
+                                           for k, w in windows.items()},
+               "laws": {k: v.describe() for k, v in laws.items()}, "surface": surface.describe() if surface else None}
+    return summary, files
+
+
+def _fe(scene: Scene, table, out: Path, comm):
+    from .fe_squeeze import fe_squeeze_under_gap
+    from .roller import RigidRoller, Tape, roller_pass
+
+    c = scene["fe"]
+    law = _laws(scene, table, "fe")["table law"]
+    tape = Tape(c["thickness"], c["width"])
+    rp = roller_pass(RigidRoller(gap=(1 - c["gap_reduction"]) * tape.thickness, radius=c["radius"]), tape, c["speed"])
+    return fe_squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"], gap_rate=rp.gap_rate,
+                                mesh_size=c["mesh_size"], m=c["m"], out_dir=(out / "fields") if c["fields"] else None,
+                                comm=comm)
+
+
+# --- the run ---------------------------------------------------------------------------------
+
+def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = True, report: bool = True) -> RunResult:
+    """Run ``scene`` (a :class:`~macro.scene.Scene`, a TOML path or a built-in name) into
+    ``out_dir``, with micro sweeps cached under ``cache_dir`` (default
+    :func:`default_cache_dir`). Returns the :class:`RunResult` (on every rank)."""
+    from micro.provenance import provenance
+
+    t_start = time.perf_counter()
+    scene = load_scene(scene)
+    out = Path(out_dir)
+    cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    micro_fe = scene.has("rve") or scene.has("fe") or (scene.has("two_fibre") and scene["two_fibre"]["polymer"])
+    if micro_fe and comm is None:
+        from micro._dolfinx import MPI
+
+        comm = MPI.COMM_WORLD
+    rank0 = comm is None or comm.rank == 0
+    if rank0:
+        out.mkdir(parents=True, exist_ok=True)
+    res = RunResult(scene=scene, out=out)
+    law = None
+    if scene.has("rve") or (scene.has("two_fibre") and scene["two_fibre"]["polymer"]):
+        t0 = time.perf_counter()
+        law, res.melt = _melt_law(scene)
+        res.wall_s["melt"] = time.perf_counter() - t0
+    if scene.has("two_fibre"):
+        t0 = time.perf_counter()
+        res.two_fibre, res.computed["two_fibre"] = _two_fibre(scene, law, cache, comm, progress)
+        res.wall_s["two_fibre"] = time.perf_counter() - t0
+        if rank0:
+            from micro.plots import plot_two_fibre
+
+            for v, r in res.two_fibre.items():
+                r.save(out / f"two_fibre_{v}.h5")
+                res.files.append(out / f"two_fibre_{v}.h5")
+            label = (lambda v: f"no polymer, {v}") if not scene["two_fibre"]["polymer"] else (lambda v: v)
+            res.files.append(plot_two_fibre({label(v): r for v, r in res.two_fibre.items()}, out / "two_fibre.png"))
+    if scene.has("rve"):
+        t0 = time.perf_counter()
+        res.rve, res.computed["rve"] = _rve(scene, law, cache, comm, progress)
+        res.wall_s["rve"] = time.perf_counter() - t0
+        if rank0:
+            for s, r in zip(scene["rve"]["seeds"], res.rve):
+                r.save(out / f"rve_seed{s}.h5")
+                res.files.append(out / f"rve_seed{s}.h5")
+    if scene.has("table"):
+        t0 = time.perf_counter()
+        res.table, where = _table(scene, res.rve)
+        res.computed["table"] = where
+        if rank0 and scene["table"]["source"] == "rve":
+            res.table.save(out / "table.h5")
+            res.files.append(out / "table.h5")
+            from micro.plots import plot_rve
+
+            melt = law
+            eta = (lambda g: melt.shear_viscosity(g, strain=scene["rve"].get("strain", 0.05))) \
+                if hasattr(melt, "shear_viscosity") else None
+            res.files += plot_rve(res.rve[0], out / "rve.png", table=res.table, eta_melt=eta)
+        res.wall_s["table"] = time.perf_counter() - t0
+    if scene.has("process") and rank0:
+        t0 = time.perf_counter()
+        res.process, files = _process(scene, res.table, out)
+        res.files += files
+        res.wall_s["process"] = time.perf_counter() - t0
+    if scene.has("fe"):
+        t0 = time.perf_counter()
+        res.fe = _fe(scene, res.table, out, comm)
+        if rank0:
+            res.fe.save(out / "fe_pass.h5")
+            res.files.append(out / "fe_pass.h5")
+        res.wall_s["fe"] = time.perf_counter() - t0
+    res.wall_s["total"] = time.perf_counter() - t_start
+    res.provenance = provenance(comm, scene=scene.name, scene_source=scene.source, cache=str(cache),
+                                wall_s=res.wall_s)
+    if rank0 and report:
+        from .report import write_report
+
+        res.files.append(write_report(res))
+    return res

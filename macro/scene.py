@@ -1,0 +1,436 @@
+"""Scenes: one configured run of the micro-to-macro pipeline, as a TOML file.
+
+A scene names what to compute and nothing else; every section but ``name`` is
+optional, and a stage whose section is absent is not run (nor imported)::
+
+    name = "my-scene"
+    description = "..."
+
+    [melt]                  # the PEEK melt law of the micro models
+    law = "maxwell"         # maxwell | cross | carreau-yasuda | newtonian
+    data = "melt.csv"       # optional: fit the law to (γ̇, η) data instead of PEEK 380 °C
+    eta = 421.0             # Pa·s, for law = "newtonian"
+
+    [two_fibre]             # the paper's two-fibre experiment
+    polymer = true
+    mesh = "coarse"         # coarse | default
+    rates = {from = 1e-3, to = 1e3, n = 7}     # or a list, or "paper" (15 rates)
+    variants = ["friction", "spring"]         # friction | spring | transient
+
+    [rve]                   # the 54-fibre RVE sweep (needs a linear melt law)
+    mesh = "coarse"         # coarse | medium | fine | paper
+    seeds = [0, 1, 2, 3, 4]
+    rates = "paper"
+    springs = true
+    analysis = "quasi-steady"                 # quasi-steady | transient
+
+    [table]
+    source = "rve"          # rve (computed from [rve]) | shipped | a path to a table.h5
+    sigma = 0.0             # the macro law shifted by this many σ of the arrangement spread
+
+    [process]               # the tape under a compliant roller
+    thickness = 0.14e-3     # m
+    widths = [6.35e-3]      # m
+    pressure = 180e3        # Pa, the single pass
+    speed = 0.1             # m/s, the single pass
+    speeds = {from = 0.01, to = 1.0, n = 10}
+    pressures = {from = 1e5, to = 1.26e6, n = 10}
+    newtonian = true        # compare with a Newtonian law (the table at newtonian_rate)
+    [process.roller]
+    radius = 0.03
+    modulus = 4e6
+    profile = "uniform"
+    [process.surface]
+    kind = "rectangular"    # rectangular (a0, b0, w0) | cantor (D, f, h0, L0, n_gen) | none
+
+    [fe]                    # the FE cross-section through one rigid-roller pass
+    ...
+
+Loading validates every key and value; an error names the file, the section, the key
+and what is allowed. Built-in scenes live in ``macro/scenes/*.toml``.
+
+Units: SI (m, Pa, m/s, s, 1/s) except the micro sections, which use the paper's (µm,
+µN per µm of fibre) as :mod:`micro` does.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "override", "builtin_scenes", "builtin_path", "expand_rates", "PAPER_RATES"]
+
+PAPER_RATES = np.unique(np.concatenate([np.logspace(-3, 3, 13), [0.5, 4.0]]))  # = micro's DEFAULT_RATES
+
+
+class SceneError(ValueError):
+    """A scene that cannot be run; the message names the file, section and key."""
+
+
+# --- the schema ---------------------------------------------------------------------------
+# A field is (kind, default, extra): kind one of "str", "bool", "int", "float+", "float0",
+# "choice", "choices", "rates", "range", "ints", "floats+", "path"; REQUIRED marks a
+# field without a default.
+
+REQUIRED = object()
+
+SCHEMA: dict = {
+    "name": ("str", REQUIRED, None),
+    "description": ("str", "", None),
+    "melt": {
+        "law": ("choice", "maxwell", ("maxwell", "cross", "carreau-yasuda", "newtonian")),
+        "data": ("path", None, None),
+        "eta": ("float+", 421.0, None),
+    },
+    "two_fibre": {
+        "polymer": ("bool", True, None),
+        "mesh": ("choice", "coarse", ("coarse", "default")),
+        "rates": ("rates", "paper", None),
+        "variants": ("choices", ["friction", "spring"], ("friction", "spring", "transient")),
+        "F_N": ("float0", 0.2, None),
+        "mu_f": ("float0", 0.05, None),
+        "d_cl": ("float+", 0.01, None),
+        "n_steps": ("int", 5, None),
+    },
+    "rve": {
+        "mesh": ("choice", "coarse", ("coarse", "medium", "fine", "paper")),
+        "seeds": ("ints", [0, 1, 2, 3, 4], None),
+        "rates": ("rates", "paper", None),
+        "springs": ("bool", True, None),
+        "F_s": ("float0", 0.01, None),
+        "analysis": ("choice", "quasi-steady", ("quasi-steady", "transient")),
+        "n_steps": ("int", 20, None),
+        "loading": ("choice", "platens", ("platens", "periodic")),
+        "group_size": ("int", 0, None),  # 0: one rank per arrangement under MPI
+    },
+    "table": {
+        "source": ("str", "rve", None),
+        "sigma": ("float", 0.0, None),
+    },
+    "process": {
+        "thickness": ("float+", 0.14e-3, None),
+        "widths": ("floats+", [6.35e-3, 12.7e-3], None),
+        "pressure": ("float+", 180e3, None),
+        "speed": ("float+", 0.1, None),
+        "speeds": ("range", {"from": 0.01, "to": 1.0, "n": 10}, None),
+        "pressures": ("range", {"from": 1e5, "to": 1.26e6, "n": 10}, None),
+        "n_steps": ("int", 40, None),
+        "newtonian": ("bool", True, None),
+        "newtonian_rate": ("float+", 100.0, None),
+        "rigid_gap_reduction": ("float+", 0.1, None),
+        "roller": {
+            "radius": ("float+", 0.03, None),
+            "modulus": ("float+", 4e6, None),
+            "contact_length": ("float+", None, None),
+            "profile": ("choice", "uniform", ("uniform", "hertz")),
+        },
+        "surface": {
+            "kind": ("choice", "rectangular", ("rectangular", "cantor", "none")),
+            "a0": ("float+", 5e-6, None), "b0": ("float+", 20e-6, None), "w0": ("float+", 20e-6, None),
+            "D": ("float+", 1.32, None), "f": ("float+", 1.45, None), "h0": ("float+", 10e-6, None),
+            "L0": ("float+", 200e-6, None), "n_gen": ("int", 10, None),
+        },
+    },
+    "fe": {
+        "width": ("float+", 6.35e-3, None),
+        "thickness": ("float+", 0.14e-3, None),
+        "gap_reduction": ("float+", 0.1, None),
+        "speed": ("float+", 0.1, None),
+        "radius": ("float+", 0.03, None),
+        "mesh_size": ("float+", 0.5, None),
+        "n_steps": ("int", 10, None),
+        "m": ("float+", 1e3, None),
+        "fields": ("bool", True, None),
+    },
+}
+
+_TOP_SECTIONS = [k for k, v in SCHEMA.items() if isinstance(v, dict)]
+
+
+def _where(src, path):
+    sec = ".".join(path[:-1])
+    return f"{src}: " + (f"[{sec}] " if sec else "") + f"{path[-1]}"
+
+
+def _check_value(src, path, kind, value, extra):
+    w = _where(src, path)
+
+    def num(v):
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+    if kind == "str":
+        if not isinstance(value, str):
+            raise SceneError(f"{w}: must be a string, got {value!r}")
+        return value
+    if kind == "path":
+        if not isinstance(value, str) or not value:
+            raise SceneError(f"{w}: must be a file path (string), got {value!r}")
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise SceneError(f"{w}: must be true or false, got {value!r}")
+        return value
+    if kind == "int":
+        if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+            raise SceneError(f"{w}: must be a whole number ≥ 0, got {value!r}")
+        return value
+    if kind in ("float", "float+", "float0"):
+        if not num(value) or (kind == "float+" and value <= 0) or (kind == "float0" and value < 0):
+            need = {"float": "a number", "float+": "a positive number", "float0": "a number ≥ 0"}[kind]
+            raise SceneError(f"{w}: must be {need}, got {value!r}")
+        return float(value)
+    if kind == "choice":
+        if value not in extra:
+            raise SceneError(f"{w}: {value!r} is not one of {', '.join(map(str, extra))}")
+        return value
+    if kind == "choices":
+        if not isinstance(value, list) or not value or any(v not in extra for v in value):
+            raise SceneError(f"{w}: must be a non-empty list of {', '.join(extra)}, got {value!r}")
+        return list(dict.fromkeys(value))
+    if kind == "ints":
+        if not isinstance(value, list) or not value or any(not isinstance(v, int) or isinstance(v, bool) or v < 0
+                                                            for v in value):
+            raise SceneError(f"{w}: must be a non-empty list of whole numbers ≥ 0, got {value!r}")
+        return list(dict.fromkeys(value))
+    if kind == "floats+":
+        if not isinstance(value, list) or not value or any(not num(v) or v <= 0 for v in value):
+            raise SceneError(f"{w}: must be a non-empty list of positive numbers, got {value!r}")
+        return [float(v) for v in value]
+    if kind in ("rates", "range"):
+        if kind == "rates" and value == "paper":
+            return "paper"
+        if isinstance(value, list):
+            if not value or any(not num(v) or v <= 0 for v in value):
+                raise SceneError(f"{w}: must list positive numbers, got {value!r}")
+            return sorted(set(float(v) for v in value))
+        if isinstance(value, dict):
+            extra_keys = set(value) - {"from", "to", "n"}
+            if extra_keys or set(value) != {"from", "to", "n"}:
+                raise SceneError(f"{w}: a range is {{from = …, to = …, n = …}}, got {value!r}")
+            a, b, n = value["from"], value["to"], value["n"]
+            if not (num(a) and num(b) and a > 0 and b > a and isinstance(n, int) and n >= 1):
+                raise SceneError(f"{w}: a range needs 0 < from < to and a whole n ≥ 1, got {value!r}")
+            return {"from": float(a), "to": float(b), "n": int(n)}
+        allowed = '"paper", ' if kind == "rates" else ""
+        raise SceneError(f"{w}: must be {allowed}a list of positive numbers or {{from = …, to = …, n = …}}, "
+                         f"got {value!r}")
+    raise AssertionError(kind)
+
+
+def _validate(src, schema, data, path=()):
+    if not isinstance(data, dict):
+        raise SceneError(f"{src}: [{'.'.join(path)}] must be a table (section), got {data!r}")
+    out = {}
+    unknown = set(data) - set(schema)
+    if unknown:
+        k = sorted(unknown)[0]
+        where = f"[{'.'.join(path)}] " if path else ""
+        raise SceneError(f"{src}: {where}unknown key {k!r} (allowed: {', '.join(schema)})")
+    for key, spec in schema.items():
+        if isinstance(spec, dict):
+            if key in data:
+                out[key] = _validate(src, spec, data[key], path + (key,))
+            elif path:  # a subsection of a present section takes its defaults
+                out[key] = _validate(src, spec, {}, path + (key,))
+            continue
+        kind, default, extra = spec
+        if key in data:
+            out[key] = _check_value(src, path + (key,), kind, data[key], extra)
+        elif default is REQUIRED:
+            raise SceneError(f"{_where(src, path + (key,))}: missing (required)")
+        else:
+            out[key] = copy.deepcopy(default)
+    return out
+
+
+def expand_rates(spec) -> np.ndarray:
+    """Rates (1/s) from a validated ``rates``/``range`` value: "paper" (the 15 rates of
+    the paper's sweeps), a list, or {from, to, n} log-spaced."""
+    if isinstance(spec, str):
+        return PAPER_RATES.copy()
+    if isinstance(spec, dict):
+        return np.logspace(math.log10(spec["from"]), math.log10(spec["to"]), spec["n"])
+    return np.asarray(spec, dtype=float)
+
+
+@dataclass
+class Scene:
+    """A validated scene: ``data`` holds every section present, with defaults filled;
+    ``source`` is where it came from (a path or "builtin:NAME")."""
+
+    data: dict
+    source: str
+    text: str = field(default="", repr=False)
+
+    @property
+    def name(self) -> str:
+        return self.data["name"]
+
+    def has(self, section: str) -> bool:
+        return section in self.data
+
+    def __getitem__(self, section: str) -> dict:
+        return self.data[section]
+
+    @property
+    def needs_micro(self) -> bool:
+        """Whether any micro model runs (and so the melt law of the micro models)."""
+        return self.has("two_fibre") or self.has("rve")
+
+    def table_source(self) -> str | None:
+        if not self.has("table"):
+            return None
+        return self["table"]["source"]
+
+
+def _cross_check(src, d):
+    law = d.get("melt", {}).get("law", "maxwell")
+    if "rve" in d and law in ("cross", "carreau-yasuda"):
+        raise SceneError(f"{src}: [rve] needs a linear melt law (maxwell or newtonian): the RVE's basis method "
+                         f"does not take the shear-thinning {law!r} law ([melt] law)")
+    if "table" in d and d["table"]["source"] == "rve" and "rve" not in d:
+        raise SceneError(f"{src}: [table] source = \"rve\" needs an [rve] section (or source = \"shipped\" or a path)")
+    if "process" in d and "table" not in d:
+        raise SceneError(f"{src}: [process] needs a [table] section to take its law from")
+    if "fe" in d and "table" not in d:
+        raise SceneError(f"{src}: [fe] needs a [table] section to take its law from")
+    if d.get("two_fibre", {}).get("polymer") is False and "rve" in d:
+        raise SceneError(f"{src}: [two_fibre] polymer = false with an [rve] section: the RVE always has polymer")
+    if "process" in d:
+        s = d["process"]["surface"]
+        if s["kind"] == "cantor" and not (1.0 < s["D"] < 2.0):
+            raise SceneError(f"{src}: [process.surface] D: the fractal dimension must lie in (1, 2), got {s['D']!r}")
+        if not 0 < d["process"]["rigid_gap_reduction"] < 1:
+            raise SceneError(f"{src}: [process] rigid_gap_reduction: must lie in (0, 1)")
+    if "fe" in d and not 0 < d["fe"]["gap_reduction"] < 0.6:
+        raise SceneError(f"{src}: [fe] gap_reduction: must lie in (0, 0.6)")
+
+
+def parse_scene(text: str, source: str = "<scene>") -> Scene:
+    """A scene from TOML text; SceneError names what is wrong."""
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(f"{source}: not valid TOML: {e}") from None
+    data = _validate(source, SCHEMA, raw)
+    for sec in _TOP_SECTIONS:
+        if sec not in raw:
+            data.pop(sec, None)
+    _cross_check(source, data)
+    if "melt" not in data and any(s in data for s in ("two_fibre", "rve")):
+        data["melt"] = _validate(source, SCHEMA["melt"], {}, ("melt",))
+    if data.get("melt", {}).get("data") is not None:
+        p = Path(data["melt"]["data"])
+        if not p.is_absolute() and source not in ("<scene>",) and not source.startswith("builtin:"):
+            p = Path(source).parent / p
+        data["melt"]["data"] = str(p)
+    if "table" in data and data["table"]["source"] not in ("rve", "shipped"):
+        p = Path(data["table"]["source"])
+        if not p.is_absolute() and source not in ("<scene>",) and not source.startswith("builtin:"):
+            p = Path(source).parent / p
+        data["table"]["source"] = str(p)
+    return Scene(data=data, source=source, text=text)
+
+
+def override(scene: Scene, settings) -> Scene:
+    """The scene with ``settings`` applied: pairs ("section.key", value) or strings
+    "section.key=VALUE" (VALUE in TOML syntax: 3, 0.5, "coarse", [0, 1], {from = 1, to = 10, n = 3});
+    the result is validated again. A section that is not in the scene is added."""
+    import copy as _copy
+
+    raw = tomllib.loads(scene.text) if scene.text else {}
+    raw = _copy.deepcopy(raw)
+    for item in settings:
+        if isinstance(item, str):
+            if "=" not in item:
+                raise SceneError(f"{scene.source}: override {item!r} is not section.key=value")
+            key, text = item.split("=", 1)
+            try:
+                value = tomllib.loads(f"v = {text.strip()}")["v"]
+            except tomllib.TOMLDecodeError:
+                value = text.strip()  # a bare word: a string
+        else:
+            key, value = item
+        parts = key.strip().split(".")
+        if not all(parts):
+            raise SceneError(f"{scene.source}: override key {key!r} is not section.key")
+        node = raw
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise SceneError(f"{scene.source}: override {key!r}: {part} is not a section")
+        node[parts[-1]] = value
+    text = _dump_toml(raw)
+    return parse_scene(text, scene.source)
+
+
+def _dump_toml(d: dict) -> str:
+    """A minimal TOML writer for scene data (tables, strings, numbers, booleans, lists,
+    inline tables)."""
+
+    def val(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v)
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, list):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{" + ", ".join(f"{k} = {val(x)}" for k, x in v.items()) + "}"
+        raise SceneError(f"cannot write {v!r} to a scene")
+
+    def table(prefix, t, schema):
+        lines, subs = [], []
+        for k, v in t.items():
+            if isinstance(v, dict) and isinstance(schema.get(k), dict):
+                subs.append((k, v))
+            else:
+                lines.append(f"{k} = {val(v)}")
+        out = ([f"[{prefix}]"] if prefix else []) + lines
+        for k, v in subs:
+            out += [""] + table(f"{prefix}.{k}" if prefix else k, v, schema[k])
+        return out
+
+    return "\n".join(table("", d, SCHEMA)) + "\n"
+
+
+def builtin_scenes() -> dict[str, str]:
+    """{name: one-line description} of the built-in scenes."""
+    out = {}
+    for entry in sorted(resources.files("macro.scenes").iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            sc = parse_scene(entry.read_text(), f"builtin:{entry.name[:-5]}")
+            out[entry.name[:-5]] = sc.data.get("description", "")
+    return out
+
+
+def builtin_path(name: str):
+    return resources.files("macro.scenes") / f"{name}.toml"
+
+
+def load_scene(scene) -> Scene:
+    """A scene from a built-in name, a TOML file path, or a Scene."""
+    if isinstance(scene, Scene):
+        return scene
+    s = str(scene)
+    p = Path(s)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise SceneError(f"{s}: no such scene file")
+        try:
+            text = p.read_text()
+        except OSError as e:
+            raise SceneError(f"{s}: cannot read the scene file: {e.strerror}") from None
+        return parse_scene(text, s)
+    ref = builtin_path(s)
+    if not ref.is_file():
+        raise SceneError(f"{s}: neither a scene file nor a built-in scene (built-in: {', '.join(builtin_scenes())})")
+    return parse_scene(ref.read_text(), f"builtin:{s}")

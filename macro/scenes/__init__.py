@@ -1,0 +1,1 @@
+"""The built-in scenes (TOML), listed by ``cfpeek scenes``; see :mod:`macro.scene`."""
