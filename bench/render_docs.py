@@ -384,6 +384,65 @@ def macro() -> str:
     return "\n".join(L)
 
 
+def fe_squeeze() -> str:
+    """The FE cross-section page: ladders and the roller pass from fe_squeeze_ladder.json."""
+    r = load("fe_squeeze_ladder")
+    if r is None:
+        return ""
+    L = ["# FE squeeze of the tape cross-section (measured)", "",
+         "Rendered by `bench/render_docs.py` from `bench/results/fe_squeeze_ladder.json`, written by "
+         "`.venv/bin/python bench/fe_squeeze_ladder.py` (serial; " + r.get("wall_note", "") + f"). Whole benchmark "
+         f"{r['wall_s']:.0f} s, peak memory {r['peak_rss_mb']:.0f} MB. Instantaneous cases: "
+         f"η = {r['law_newtonian']['eta0']:g} Pa·s, h = {r['h_m'] * 1e3:g} mm, V = {r['V_m_per_s'] * 1e3:g} mm/s; "
+         f"Bingham τ_y = {r['law_bingham']['tau_y']:g} Pa (Bingham number τ_y h/(ηV) = {r['bingham_number']:g}), "
+         f"m = {r['m_s']:g} s unless stated.", "", "![FE ladders](fe_squeeze.png)", ""]
+    a = r["ratio_vs_aspect"]
+    L += [f"## FE against the thin film as W/h grows (mesh {a['mesh_size_per_h']:g} h)", "",
+          "| W/h | F_FE/F_thin, Newtonian | Bingham, thin film with the same m | Bingham, exact thin film |",
+          "|---|---|---|---|"]
+    for i, w in enumerate(a["W_over_h"]):
+        L.append(f"| {w:g} | {a['newtonian'][i]:.5f} | {a['bingham'][i]:.5f} | {a['bingham_vs_exact'][i]:.5f} |")
+    g = r["regularisation"]
+    L += ["", f"## Regularisation error against m (Bingham, exact thin-film load {g['F_exact_thin_N_per_m']:.6g} N/m)",
+          "", "| m (s) | m γ̇_ref | \\|F/F_exact − 1\\| | \\|F/F_thin(m) − 1\\| | yielded fraction | Newton its |",
+          "|---|---|---|---|---|---|"]
+    for i, m in enumerate(g["m_s"]):
+        L.append(f"| {m:g} | {g['m_times_gamma_dot_ref'][i]:.3g} | {g['error_vs_exact_thin'][i]:.2e} | "
+                 f"{g['error_vs_thin_same_m'][i]:.2e} | {g['yielded_fraction'][i]:.4f} | {g['newton_iterations'][i]} |")
+    L += ["", "## Mesh ladder of the instantaneous load (W/h = 16)", "",
+          "| mesh size / h | cells | F Newtonian (N/m) | error vs extrapolated | wall (s) | F Bingham (N/m) | "
+          "error vs extrapolated | wall (s) |", "|---|---|---|---|---|---|---|---|"]
+    n, b = r["mesh_ladder"]["newtonian"], r["mesh_ladder"]["bingham"]
+    for i, hs in enumerate(n["mesh_size_per_h"]):
+        L.append(f"| {hs:g} | {n['cells'][i]} | {n['F_N_per_m'][i]:.8g} | {n['error_vs_extrapolated'][i]:.2e} | "
+                 f"{n['wall_s'][i]:.2f} | {b['F_N_per_m'][i]:.8g} | {b['error_vs_extrapolated'][i]:.2e} | "
+                 f"{b['wall_s'][i]:.2f} |")
+    L += ["", f"Observed order (three finest rungs): Newtonian {n['observed_order']:.2f}, "
+          f"Bingham {b['observed_order']:.2f}.", ""]
+    t = r["time_step_ladder"]
+    L += [f"## Time-step ladder of one roller pass (mesh {t['mesh_size_per_h']:g} h, one sub-step per output step)", "",
+          "| steps | W final (mm) | error | x_max final (mm) | error | peak F (N/m) | error | area drift | wall (s) |",
+          "|---|---|---|---|---|---|---|---|---|"]
+    k = len(t["n_steps"])
+    for i, ns in enumerate(t["n_steps"]):
+        e = (lambda key: f"{t[key][i]:.2e}" if i < k - 1 else "—")
+        L.append(f"| {ns} | {t['W_final_m'][i] * 1e3:.5f} | {e('error_W_final_m_vs_finest')} | "
+                 f"{t['x_max_final_m'][i] * 1e3:.5f} | {e('error_x_max_final_m_vs_finest')} | "
+                 f"{t['F_peak_N_per_m'][i]:.5g} | {e('error_F_peak_N_per_m_vs_finest')} | "
+                 f"{t['area_drift_final'][i]:+.2e} | {t['wall_s'][i]:.1f} |")
+    p = r["roller_pass"]
+    L += ["", "## The production roller pass", "",
+          f"h₀ = {p['h0_m'] * 1e3:g} mm down {100 * p['thickness_reduction']:g} % in {p['t_end_s'] * 1e3:g} ms, "
+          f"W₀ = {p['W0_m'] * 1e3:g} mm, Bingham τ_y = {p['law']['tau_y']:g} Pa, η_p = {p['law']['K']:g} Pa·s, "
+          f"m = {p['m_s']:g} s, mesh {p['mesh_size_per_h']:g} h, {p['n_steps']} output steps, {p['substeps']} "
+          f"sub-steps, {p['solves']} solves, at most {p['max_cells']} cells / {p['max_dofs']} dofs: "
+          f"**{p['wall_s']:.1f} s** (target ≤ 120 s). Peak load FE/thin film {p['peak_F_ratio_fe_over_thin']:.4f}; "
+          f"max |area drift| {p['area_drift_max_abs']:.2e}; final mean half-width {p['W_m'][-1] * 1e3:.4f} mm, "
+          f"x_max {p['x_max_m'][-1] * 1e3:.4f} mm, contact point {p['x_contact_m'][-1] * 1e3:.4f} mm "
+          f"(thin film, volume kept: {p['W0_m'] / (1 - p['thickness_reduction']) * 1e3:.4f} mm).", ""]
+    return "\n".join(L)
+
+
 if __name__ == "__main__":
     import sys
 
@@ -391,7 +450,8 @@ if __name__ == "__main__":
     from micro.io import atomic_path
 
     DOCS.mkdir(parents=True, exist_ok=True)
-    for name, fn in (("melt", melt), ("two_fibre", two_fibre), ("rve", rve), ("macro", macro)):
+    for name, fn in (("melt", melt), ("two_fibre", two_fibre), ("rve", rve), ("macro", macro),
+                     ("fe_squeeze", fe_squeeze)):
         text = fn()
         if text:
             with atomic_path(DOCS / f"{name}.md") as tmp:

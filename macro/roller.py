@@ -169,8 +169,9 @@ class RollerPass:
         return float(p) if p.ndim == 0 else p
 
     def _x(self, t):
-        x0 = -self.contact_length
-        return x0 + self.speed * np.clip(np.asarray(t, dtype=float), 0.0, self.t_end)
+        """Distance before the nip (m, ≤ 0): exactly 0 from t_end on, not a round-off."""
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.t_end)
+        return np.minimum(self.speed * (t - self.t_end), 0.0)
 
     def gap(self, t) -> np.ndarray | float:
         """The gap h(t) (m) under a rigid roller: h₀ at entry, h_min at the nip."""

@@ -1,0 +1,195 @@
+"""The plane-strain FE squeeze (macro.fe_squeeze) against the thin-film model, its
+regularisation, free-surface area conservation, extreme cases, bad inputs and MPI."""
+
+import json
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_cmd
+from macro import thin_film as tf
+from macro.fe_squeeze import (FEConvergenceError, FESqueezeHistory, fe_squeeze, fe_squeeze_under_gap,
+                              fe_squeeze_under_load)
+from macro.laws import Bingham, LawError, Newtonian, TableLaw
+
+ETA = 1000.0  # Pa·s
+H = 1e-4  # m
+V = 1e-3  # m/s
+
+
+def bingham(Bn):
+    """Bingham law with the thickness Bingham number Bn = τ_y h/(η_p V)."""
+    return Bingham(Bn * ETA * V / H, ETA)
+
+
+def test_newtonian_load_tends_to_thin_film_as_strip_widens():
+    """F_FE/F_thin → 1 as W/h grows; the relative error falls (it changes sign near
+    W/h = 8, which is why 8 is not in this list: see docs/fe_squeeze.md) and is O(h/W)."""
+    law = Newtonian(ETA)
+    err = {}
+    for r in (2, 4, 16, 64):
+        s = fe_squeeze(law, H, r * H, V, mesh_size=0.2)
+        err[r] = abs(s.F / (8 * ETA * V * r**3) - 1)
+        assert np.isfinite(s.F) and s.iterations == 1
+    assert err[2] > err[4] > err[16] > err[64], err
+    assert err[2] > 0.1  # a square-ish block is far from lubrication
+    assert err[64] < 0.003
+    assert err[64] * 64 < 0.2  # the edge correction is O(h/W)
+
+
+def test_bingham_against_regularised_thin_film_and_table_law():
+    """Same regularised law in both models: the FE load approaches the thin film at
+    W/h = 16 (Bn = 10); a TableLaw with a yield branch runs through the same path."""
+    law = bingham(10.0)
+    W = 16 * H
+    s = fe_squeeze(law, H, W, V, mesh_size=0.2, m=1.0)
+    Fr = tf.squeeze(law.regularised(1.0), H, W, V).F
+    assert s.F / Fr == pytest.approx(1.0, abs=5e-3)
+    assert s.F > float(tf.yield_load(law, H, W))
+    assert 0 < s.yielded_fraction <= 1 and s.m == 1.0 and s.iterations > 1
+    g = np.logspace(0, 4, 9)
+    table = TableLaw(g, 2e4 + 300.0 * g ** 0.8 * 10, tau_y=2e4 + 3000.0 * 10 ** 0.8, rate_y=10.0)
+    st = fe_squeeze(table, H, W, V, mesh_size=0.25, m=1.0)
+    Ft = tf.squeeze(table.regularised(1.0), H, W, V).F
+    assert st.F / Ft == pytest.approx(1.0, abs=0.02)
+
+
+def test_regularisation_error_falls_with_m():
+    """The FE Bingham load against the exact (unregularised) thin-film load: the error
+    falls as m grows, to the O(h/W) edge-effect level."""
+    law = bingham(10.0)
+    W = 16 * H
+    F_exact = tf.squeeze(law, H, W, V).F
+    errs = [abs(fe_squeeze(law, H, W, V, mesh_size=0.2, m=m).F / F_exact - 1) for m in (1e-3, 1e-2, 1e-1, 1.0)]
+    assert all(a > b for a, b in zip(errs, errs[1:])), errs
+    assert errs[0] > 0.05 and errs[-1] < 2e-3
+
+
+def test_area_conserved_through_30_percent_squeeze():
+    law = Newtonian(ETA)
+    W0, T = 8 * H, 1.0
+    gap = lambda t: H * (1 - 0.3 * t / T)  # noqa: E731
+    r = fe_squeeze_under_gap(law, gap, W0, T, n_steps=2, gap_rate=lambda t: -0.3 * H / T, mesh_size=0.2,
+                             progress=False)
+    assert r.h[-1] == pytest.approx(0.7 * H, rel=1e-12)
+    assert np.max(np.abs(r.area_drift)) < 2e-3
+    np.testing.assert_allclose(r.W * r.h, W0 * H * (1 + r.area_drift), rtol=1e-12)
+    assert r.x_max[-1] > r.W[-1] > r.x_contact[-1] > W0  # bulged edge; material rolled onto the wall
+    assert np.all(np.diff(r.F) > 0)  # constant speed, thinner and wider strip: the load rises
+    assert r.provenance["substeps"] >= 15 and r.status == "ok"
+
+
+def test_constant_load_follows_thin_film_stefan_law():
+    """Newtonian strip, W/h = 16, constant load: h(t) within 1 % of the thin-film
+    (Stefan) solution squeeze_under_load, whose edge-free load is 8ηVW³/h³."""
+    law = Newtonian(ETA)
+    W0 = 16 * H
+    F0 = 8 * ETA * V * 16**3
+    T = 0.04
+    r = fe_squeeze_under_load(law, H, W0, lambda t: F0, T, n_steps=2, mesh_size=0.2, max_thinning=0.02,
+                              progress=False)
+    th = tf.squeeze_under_load(law, H, W0, lambda t: F0, T, n_steps=2)
+    assert r.h[-1] < 0.85 * H
+    np.testing.assert_allclose(r.h, th.h, rtol=1e-2)
+    np.testing.assert_allclose(r.F, F0, rtol=1e-10)
+    assert np.max(np.abs(r.area_drift)) < 3e-3
+
+
+def test_extreme_bingham_numbers_converge():
+    W = 8 * H
+    s0 = fe_squeeze(bingham(0.0), H, W, V, mesh_size=0.25, m=1.0)  # τ_y = 0: a Newtonian law in HB form
+    sN = fe_squeeze(Newtonian(ETA), H, W, V, mesh_size=0.25)
+    assert s0.F == pytest.approx(sN.F, rel=1e-9)
+    law = bingham(1e4)
+    s = fe_squeeze(law, H, W, V, mesh_size=0.25, m=10.0)
+    Fy = float(tf.yield_load(law, H, W))
+    assert np.isfinite(s.F) and 1.0 < s.F / Fy < 1.5  # above the thin-film yield load: the plastic edge
+    assert np.all(np.isfinite(s.p_wall)) and np.all(np.isfinite(s.gamma_dot_q))
+
+
+def test_half_thickness_reduction_with_yield_stress_is_finite(tmp_path):
+    law = bingham(10.0)
+    W0, T = 4 * H, 1.0
+    r = fe_squeeze_under_gap(law, lambda t: H * (1 - 0.5 * t / T), W0, T, n_steps=2, mesh_size=0.25, m=1.0,
+                             max_thinning=0.1, progress=False, h5_path=tmp_path / "h.h5",
+                             out_dir=tmp_path / "fields", save_every=2)
+    assert r.h[-1] == pytest.approx(0.5 * H, rel=1e-9)
+    for k in ("W", "x_max", "F", "gamma_dot_max", "yielded_fraction", "area_drift"):
+        assert np.all(np.isfinite(getattr(r, k))), k
+    assert abs(r.area_drift[-1]) < 0.01
+    assert r.W[-1] == pytest.approx(2 * W0 * (1 + r.area_drift[-1]), rel=1e-9)
+    back = FESqueezeHistory.load(tmp_path / "h.h5")
+    np.testing.assert_array_equal(back.F, r.F)
+    assert back.m == 1.0 and back.provenance["law"]["law"] == "HerschelBulkley"
+    assert len(back.free_surface) == 3 and np.array_equal(back.free_surface[-1], r.free_surface[-1])
+    assert sorted(p.name for p in (tmp_path / "fields").glob("*.xdmf")) == ["fe_squeeze_0000.xdmf",
+                                                                           "fe_squeeze_0002.xdmf"]
+
+
+def test_bad_inputs_raise_clear_errors():
+    law = Newtonian(ETA)
+    for args in ((-H, 8 * H, V), (H, -1.0, V), (H, 8 * H, -V), (H, 8 * H, 0.0), (float("nan"), 8 * H, V)):
+        with pytest.raises(LawError):
+            fe_squeeze(law, *args)
+    with pytest.raises(LawError, match="m"):
+        fe_squeeze(bingham(10), H, 8 * H, V)  # a yield law needs m
+    for m in (0.0, -1.0):
+        with pytest.raises(LawError, match="regularisation"):
+            fe_squeeze(bingham(10), H, 8 * H, V, m=m)
+    with pytest.raises(LawError, match="mesh_size"):
+        fe_squeeze(law, H, 8 * H, V, mesh_size=0.8)
+    with pytest.raises(LawError, match="opens"):
+        fe_squeeze_under_gap(law, lambda t: H * (1 + t), 8 * H, 1.0, n_steps=2, progress=False)
+    with pytest.raises(LawError, match="n_steps"):
+        fe_squeeze_under_gap(law, lambda t: H, 8 * H, 1.0, n_steps=0, progress=False)
+    with pytest.raises(LawError, match="load"):
+        fe_squeeze_under_load(law, H, 8 * H, lambda t: -1.0, 1.0, n_steps=1, progress=False)
+    assert issubclass(FEConvergenceError, RuntimeError)
+
+
+_MPI_SCRIPT = """
+import json, sys
+from macro.fe_squeeze import fe_squeeze, fe_squeeze_under_gap
+from macro.laws import Bingham
+from micro._dolfinx import MPI
+law = Bingham(1e5, 1000.0)
+s = fe_squeeze(law, 1e-4, 8e-4, 1e-3, mesh_size=0.2, m=1.0)
+r = fe_squeeze_under_gap(law, lambda t: 1e-4 * (1 - 0.2 * t), 4e-4, 1.0, n_steps=1, mesh_size=0.25, m=1.0,
+                         max_thinning=0.1, progress=False)
+if MPI.COMM_WORLD.rank == 0:
+    print(json.dumps({"F": s.F, "yf": s.yielded_fraction, "p0": float(s.p_wall[0]), "ranks": MPI.COMM_WORLD.size,
+                      "F_end": float(r.F[-1]), "x_max": float(r.x_max[-1]), "drift": float(r.area_drift[-1])}))
+"""
+
+
+@pytest.mark.mpi
+def test_same_numbers_on_two_ranks(tmp_path, mpiexec):
+    script = tmp_path / "fe_mpi.py"
+    script.write_text(_MPI_SCRIPT)
+    env = {"PYTHONPATH": str(ROOT)}
+    one = json.loads(run_cmd([sys.executable, str(script)], env=env).stdout.strip().splitlines()[-1])
+    two = json.loads(run_cmd([mpiexec, "-n", "2", sys.executable, str(script)], env=env).stdout.strip()
+                     .splitlines()[-1])
+    assert one["ranks"] == 1 and two["ranks"] == 2
+    for k in ("F", "yf", "p0", "F_end", "x_max"):
+        assert two[k] == pytest.approx(one[k], rel=1e-8), k
+    assert two["drift"] == pytest.approx(one["drift"], abs=1e-10)
+
+
+def test_fe_pass_example_runs_to_the_nip(tmp_path):
+    """examples/fe_pass.py --quick: a rigid-roller pass with the table law, whose gap rate
+    falls to zero at the nip (rest is not solved), with XDMF fields written."""
+    import sys
+
+    from conftest import ROOT, run_cmd
+
+    out = tmp_path / "fe"
+    p = run_cmd([sys.executable, str(ROOT / "examples" / "fe_pass.py"), "--quick", "--out", str(out)])
+    assert "status ok" in p.stdout and (out / "fe_pass.png").stat().st_size > 10_000
+    assert len(list((out / "fields").glob("*.xdmf"))) >= 4
+    from macro.fe_squeeze import FESqueezeHistory
+
+    h = FESqueezeHistory.load(out / "fe_pass.h5")
+    assert h.V[-1] == 0.0 and np.all(np.isfinite(h.F)) and h.F.max() > 0
+    assert abs(h.area_drift).max() < 5e-3
