@@ -12,8 +12,7 @@ $(VENV)/.installed: pyproject.toml scripts/bootstrap.sh
 
 run: $(VENV)/.installed
 	$(PY) -m micro.melt_report --out $(OUT)
-	$(PY) examples/two_fibre.py --out $(OUT)/two_fibre
-	$(PY) examples/rve.py --quick --out $(OUT)/rve
+	$(VENV)/bin/cfpeek run default --out $(OUT)
 
 test: $(VENV)/.installed
 	$(PY) -m pytest -q

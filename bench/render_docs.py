@@ -337,6 +337,11 @@ def macro() -> str:
                 L.append(f"| {tname} | {lname} | {r['sigma_y_Pa'] / 1e3:.1f} | {100 * r['thickness_reduction']:.3f} % "
                          f"| {100 * r['spreading']:.3f} % | {r['peak_wall_rate_1_per_s']:.3g} | {r['D_ic']:.3f} | "
                          f"{r['rigid_peak_pressure_Pa'] / 1e6:.4g} | {r['rigid_peak_wall_rate_1_per_s']:.4g} |")
+        crit = atp.get("critical_speed_m_per_s") or {}
+        if crit:
+            L += ["", f"Highest placement speed at which one pass at {atp['pressure_Pa'] / 1e3:g} kPa brings D_ic to 1 "
+                  "(6.35 mm tape): " + "; ".join(f"{k} " + ("none" if v is None else f"{v * 1e3:.3g} mm/s")
+                                                 for k, v in crit.items()) + "."]
         w = atp["window"]
         L += ["", "Least mean roller pressure for D_ic = 1 in one pass (6.35 mm tape; – where the Hertz footprint of "
               "this roller runs out before full contact, p > πE*/8):", "",

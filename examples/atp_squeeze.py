@@ -16,7 +16,8 @@ without a yield stress would use. For each law and for 6.35 and 12.7 mm tapes
    illustrative asperity surface (rectangles a₀ = 5 µm, b₀ = w₀ = 20 µm; measure your
    own tape's surface);
 3. one pass under a rigid roller closing the gap by 10 %: the pressure it needs;
-4. the process window over speed × pressure, with the pressure needed for D_ic = 1.
+4. the highest speed at which one pass brings D_ic to 1, and the process window over
+   speed × pressure, with the pressure needed for D_ic = 1.
 
 Writes summary.json, window_table.h5, window_newtonian.h5, window.png and pass.png
 into --out.
@@ -30,11 +31,11 @@ from pathlib import Path
 import numpy as np
 
 from macro.data import shipped_table
-from macro.intimate_contact import RectangularSurface
+from macro.intimate_contact import RectangularSurface, critical_speed
 from macro.laws import Newtonian, TableLaw
 from macro.plots import plot_process_window, plot_roller_pass
 from macro.process_window import pass_at, process_window
-from macro.roller import RigidRoller, Tape, roller_pass
+from macro.roller import CompliantRoller, RigidRoller, Tape, roller_pass
 from macro.thin_film import squeeze_under_gap
 from micro.io import write_json
 
@@ -85,6 +86,12 @@ for tname, tape in tapes.items():
     summary["tapes"][tname] = rows
 
 tape = tapes["6.35 mm"]
+summary["critical_speed_m_per_s"] = {}
+for lname, law in laws.items():  # the highest speed at which one pass still brings D_ic to 1
+    U = critical_speed(law, surface, lambda U: roller_pass(CompliantRoller(pressure=args.pressure), tape, U))
+    summary["critical_speed_m_per_s"][lname] = U
+    print(f"\n{lname}: D_ic reaches 1 in one pass at {args.pressure / 1e3:g} kPa up to "
+          + ("no speed" if U is None else f"{U:.4g} m/s"))
 n = 4 if args.quick else 10
 speeds, pressures = np.logspace(-2, 0, n), np.logspace(5, 6.1, n)
 wins = {}

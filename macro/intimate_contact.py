@@ -42,18 +42,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._util import log_bisect
+from ._util import positive as _pos
 from .laws import LawError, ShearLaw
 from .thin_film import FlowCurve, march
 
 __all__ = ["RectangularSurface", "CantorSurface", "ContactHistory", "intimate_contact", "lee_springer_newtonian",
            "critical_speed"]
-
-
-def _pos(name, v):
-    v = float(v)
-    if not (math.isfinite(v) and v > 0):
-        raise LawError(f"{name} must be positive and finite, got {v!r}")
-    return v
 
 
 @dataclass(frozen=True)
@@ -246,8 +241,4 @@ def critical_speed(law: ShearLaw, surface, make_pass, *, lo: float = 1e-5, hi: f
         return None
     if full(hi):
         return hi
-    a, b = math.log(lo), math.log(hi)
-    while b - a > rtol:
-        m = 0.5 * (a + b)
-        a, b = (m, b) if full(math.exp(m)) else (a, m)
-    return math.exp(a)
+    return log_bisect(full, lo, hi, rtol)[0]

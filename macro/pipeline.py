@@ -258,6 +258,15 @@ def _process(scene: Scene, table, out: Path) -> tuple[dict, list]:
             if w == c["widths"][0]:
                 passes[lname] = r
     tape = Tape(c["thickness"], c["widths"][0])
+    critical = {}
+    if surface is not None:  # the highest speed at which one pass at the scene's pressure still gives D_ic = 1
+        from .intimate_contact import critical_speed
+        from .roller import CompliantRoller
+
+        for lname, law in laws.items():
+            critical[lname] = critical_speed(
+                law, surface, lambda U: roller_pass(CompliantRoller(pressure=c["pressure"], **roller_kw), tape, U),
+                n_steps=c["n_steps"])
     speeds, pressures = expand_rates(c["speeds"]), expand_rates(c["pressures"])
     windows = {}
     for lname, law in laws.items():
@@ -271,7 +280,8 @@ def _process(scene: Scene, table, out: Path) -> tuple[dict, list]:
                                                "required_pressure_Pa": w.required_pressure,
                                                "sigma_y_Pa": w.sigma_y, "wall_s": w.wall_s}
                                            for k, w in windows.items()},
-               "laws": {k: v.describe() for k, v in laws.items()}, "surface": surface.describe() if surface else None}
+               "laws": {k: v.describe() for k, v in laws.items()}, "surface": surface.describe() if surface else None,
+               "critical_speed_m_per_s": critical}
     return summary, files
 
 
@@ -279,13 +289,31 @@ def _fe(scene: Scene, table, out: Path, comm):
     from .fe_squeeze import fe_squeeze_under_gap
     from .roller import RigidRoller, Tape, roller_pass
 
+    from .thin_film import squeeze_under_gap
+
     c = scene["fe"]
     law = _laws(scene, table, "fe")["table law"]
     tape = Tape(c["thickness"], c["width"])
     rp = roller_pass(RigidRoller(gap=(1 - c["gap_reduction"]) * tape.thickness, radius=c["radius"]), tape, c["speed"])
-    return fe_squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"], gap_rate=rp.gap_rate,
+    rank0 = comm is None or comm.rank == 0
+    hist = fe_squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"], gap_rate=rp.gap_rate,
                                 mesh_size=c["mesh_size"], m=c["m"], out_dir=(out / "fields") if c["fields"] else None,
-                                comm=comm)
+                                progress=rank0, comm=comm)
+    thin = squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"], gap_rate=rp.gap_rate)
+    k = int(np.argmax(hist.F))
+    summary = {"rigid roller": f"gap {100 * c['gap_reduction']:g} % below {tape.thickness * 1e3:g} mm, radius "
+                               f"{c['radius'] * 1e3:g} mm, {c['speed']:g} m/s: {rp.t_end * 1e3:.2f} ms under the roller",
+               "tape": f"{tape.width * 1e3:g} mm wide; law: the table law regularised with m = {c['m']:g} s",
+               "mesh": f"{c['mesh_size']:g} h, {c['n_steps']} output steps",
+               "peak load": f"{hist.F[k]:.4g} N/m (thin film {thin.F[k]:.4g} N/m, ratio {hist.F[k] / thin.F[k]:.4f})",
+               "final half-width": f"mean {hist.W[-1] * 1e3:.4f} mm, edge {hist.x_max[-1] * 1e3:.4f} mm, contact "
+                                   f"point {hist.x_contact[-1] * 1e3:.4f} mm (thin film {thin.W[-1] * 1e3:.4f} mm)",
+               "yielded area fraction": (f"min {np.min(hist.yielded_fraction[hist.V > 0]):.4f} while the roller "
+                                         "closes the gap" if np.any(hist.V > 0) else "at rest throughout"),
+               "area drift": f"max {np.max(np.abs(hist.area_drift)):.2e}",
+               "status": hist.status,
+               "wall time": f"{hist.provenance.get('wall_s', float('nan')):.1f} s"}
+    return hist, summary
 
 
 # --- the run ---------------------------------------------------------------------------------
@@ -355,7 +383,7 @@ def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = Tru
         res.wall_s["process"] = time.perf_counter() - t0
     if scene.has("fe"):
         t0 = time.perf_counter()
-        res.fe = _fe(scene, res.table, out, comm)
+        res.fe, res.computed["fe"] = _fe(scene, res.table, out, comm)
         if rank0:
             res.fe.save(out / "fe_pass.h5")
             res.files.append(out / "fe_pass.h5")

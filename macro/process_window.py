@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._util import log_bisect
 from .intimate_contact import CantorSurface, RectangularSurface, intimate_contact
 from .laws import LawError, ShearLaw
 from .roller import CompliantRoller, Tape, roller_pass
@@ -191,8 +192,4 @@ def required_pressure(law: ShearLaw, tape: Tape, surface, speed: float, *, rolle
         return math.inf
     if full(p_min):
         return p_min
-    a, b = math.log(p_min), math.log(p_max)
-    while b - a > rtol:
-        m = 0.5 * (a + b)
-        a, b = (a, m) if full(math.exp(m)) else (m, b)
-    return math.exp(b)
+    return log_bisect(full, p_min, p_max, rtol)[1]

@@ -141,6 +141,11 @@ def write_report(res) -> Path:
                          f"{_fmt(r['D_ic'], '{:.3f}')} | {r['rigid_peak_pressure_Pa'] / 1e6:.4g} | "
                          f"{r['rigid_peak_wall_rate_1_per_s']:.4g} |")
         L += ["", f"Paper: σ_y {PAPER['sigma_y']}; strain rates under the roller {PAPER['rates_under_roller']}.", ""]
+        crit = p.get("critical_speed_m_per_s") or {}
+        if crit:
+            L += [f"Highest placement speed at which one pass at {sc['process']['pressure'] / 1e3:g} kPa brings D_ic "
+                  "to 1: " + "; ".join(f"{k} " + ("never (a yield stress stops the asperities)" if v is None else
+                                                  f"{v:.4g} m/s") for k, v in crit.items()) + ".", ""]
         w = p["windows"]
         if any(x["required_pressure_Pa"] is not None for x in w.values()):
             names = list(w)
@@ -156,11 +161,11 @@ def write_report(res) -> Path:
         L += ["Thin-film error at the default sub-step: about 1e-5 in h and D_ic (docs/results/macro.md).", "",
               "![window](window.png)", "", "![pass](pass.png)", ""]
     if res.fe is not None:
-        fe = res.fe
         L += ["## FE cross-section, one rigid-roller pass", ""]
-        summ = fe.summary() if hasattr(fe, "summary") else {}
-        for k, v in summ.items():
+        for k, v in res.computed.get("fe", {}).items():
             L.append(f"* {k}: {v}")
+        L.append("* known errors: the FE/thin-film ladders and the regularisation error against m are on "
+                 "docs/results/fe_squeeze.md")
         if sc["fe"]["fields"]:
             L.append("* fields for ParaView: `fields/`")
         L.append("")

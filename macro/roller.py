@@ -35,16 +35,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._util import positive as _pos
 from .laws import LawError
 
 __all__ = ["Tape", "CompliantRoller", "RigidRoller", "RollerPass", "roller_pass"]
-
-
-def _pos(name, v, unit):
-    v = float(v)
-    if not (math.isfinite(v) and v > 0):
-        raise LawError(f"{name} must be positive and finite, got {v!r} {unit}")
-    return v
 
 
 @dataclass(frozen=True)

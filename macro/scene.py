@@ -74,7 +74,7 @@ class SceneError(ValueError):
 
 
 # --- the schema ---------------------------------------------------------------------------
-# A field is (kind, default, extra): kind one of "str", "bool", "int", "float+", "float0",
+# A field is (kind, default, extra): kind one of "str", "bool", "int", "int1", "float+", "float0",
 # "choice", "choices", "rates", "range", "ints", "floats+", "path"; REQUIRED marks a
 # field without a default.
 
@@ -96,7 +96,7 @@ SCHEMA: dict = {
         "F_N": ("float0", 0.2, None),
         "mu_f": ("float0", 0.05, None),
         "d_cl": ("float+", 0.01, None),
-        "n_steps": ("int", 5, None),
+        "n_steps": ("int1", 5, None),
     },
     "rve": {
         "mesh": ("choice", "coarse", ("coarse", "medium", "fine", "paper")),
@@ -105,7 +105,7 @@ SCHEMA: dict = {
         "springs": ("bool", True, None),
         "F_s": ("float0", 0.01, None),
         "analysis": ("choice", "quasi-steady", ("quasi-steady", "transient")),
-        "n_steps": ("int", 20, None),
+        "n_steps": ("int1", 20, None),
         "loading": ("choice", "platens", ("platens", "periodic")),
         "group_size": ("int", 0, None),  # 0: one rank per arrangement under MPI
     },
@@ -120,7 +120,7 @@ SCHEMA: dict = {
         "speed": ("float+", 0.1, None),
         "speeds": ("range", {"from": 0.01, "to": 1.0, "n": 10}, None),
         "pressures": ("range", {"from": 1e5, "to": 1.26e6, "n": 10}, None),
-        "n_steps": ("int", 40, None),
+        "n_steps": ("int1", 40, None),
         "newtonian": ("bool", True, None),
         "newtonian_rate": ("float+", 100.0, None),
         "rigid_gap_reduction": ("float+", 0.1, None),
@@ -134,7 +134,7 @@ SCHEMA: dict = {
             "kind": ("choice", "rectangular", ("rectangular", "cantor", "none")),
             "a0": ("float+", 5e-6, None), "b0": ("float+", 20e-6, None), "w0": ("float+", 20e-6, None),
             "D": ("float+", 1.32, None), "f": ("float+", 1.45, None), "h0": ("float+", 10e-6, None),
-            "L0": ("float+", 200e-6, None), "n_gen": ("int", 10, None),
+            "L0": ("float+", 200e-6, None), "n_gen": ("int1", 10, None),
         },
     },
     "fe": {
@@ -144,8 +144,8 @@ SCHEMA: dict = {
         "speed": ("float+", 0.1, None),
         "radius": ("float+", 0.03, None),
         "mesh_size": ("float+", 0.5, None),
-        "n_steps": ("int", 10, None),
-        "m": ("float+", 1e3, None),
+        "n_steps": ("int1", 10, None),
+        "m": ("float+", 1.0, None),
         "fields": ("bool", True, None),
     },
 }
@@ -176,9 +176,10 @@ def _check_value(src, path, kind, value, extra):
         if not isinstance(value, bool):
             raise SceneError(f"{w}: must be true or false, got {value!r}")
         return value
-    if kind == "int":
-        if not isinstance(value, int) or isinstance(value, bool) or value < 0:
-            raise SceneError(f"{w}: must be a whole number ≥ 0, got {value!r}")
+    if kind in ("int", "int1"):
+        lo = 1 if kind == "int1" else 0
+        if not isinstance(value, int) or isinstance(value, bool) or value < lo:
+            raise SceneError(f"{w}: must be a whole number ≥ {lo}, got {value!r}")
         return value
     if kind in ("float", "float+", "float0"):
         if not num(value) or (kind == "float+" and value <= 0) or (kind == "float0" and value < 0):
@@ -310,6 +311,9 @@ def _cross_check(src, d):
             raise SceneError(f"{src}: [process] rigid_gap_reduction: must lie in (0, 1)")
     if "fe" in d and not 0 < d["fe"]["gap_reduction"] < 0.6:
         raise SceneError(f"{src}: [fe] gap_reduction: must lie in (0, 0.6)")
+    if "fe" in d and d["fe"]["mesh_size"] > 0.5:
+        raise SceneError(f"{src}: [fe] mesh_size: the element size in units of the thickness must be ≤ 0.5, got "
+                         f"{d['fe']['mesh_size']!r}")
 
 
 def parse_scene(text: str, source: str = "<scene>") -> Scene:

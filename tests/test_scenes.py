@@ -203,3 +203,22 @@ def test_mpi_run_splits_the_sweep_and_writes_the_serial_table(tmp_path, mpiexec)
         np.testing.assert_allclose(getattr(b, k), getattr(a, k), rtol=1e-9, err_msg=k)
     assert "MPI ranks: 2" in (tmp_path / "mpi" / "report.md").read_text()
 
+
+
+def test_default_scene_runs_and_a_second_run_computes_nothing(tmp_path):
+    """What `make run` runs: the report, the table, the plots and the ParaView fields; run
+    again with the same cache, no micro rate is computed twice."""
+    out, cache = tmp_path / "default", tmp_path / "cache"
+    p = _run(["run", "default", "--out", str(out), "--cache", str(cache), "--no-progress"])
+    assert p.returncode == 0, p.stderr
+    report = (out / "report.md").read_text()
+    for section in ("## Two-fibre model", "## Rheology table", "## The tape under the roller",
+                    "## FE cross-section", "Known error: Mesh preset `coarse`"):
+        assert section in report, section
+    for f in ("table.h5", "rve.png", "two_fibre.png", "window.png", "pass.png", "fe_pass.h5"):
+        assert (out / f).stat().st_size > 0, f
+    assert len(list((out / "fields").glob("*.xdmf"))) >= 8
+    again = _run(["run", "default", "--out", str(tmp_path / "again"), "--cache", str(cache), "--no-progress"])
+    assert again.returncode == 0, again.stderr
+    rep = (tmp_path / "again" / "report.md").read_text()
+    assert "loaded whole from the cache [0, 1, 2, 3, 4]" in rep and "7 rates computed" not in rep
