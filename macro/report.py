@@ -44,7 +44,15 @@ def _known_errors(mesh: str) -> list[str]:
     if not p.is_file():
         return [f"Mesh preset `{mesh}`: see docs/results/rve.md for its measured error."]
     conv = json.loads(p.read_text())
-    for lev in conv.get("levels", []):
+    levels = conv.get("levels", [])
+    if levels and levels[-1].get("level") == mesh:
+        prev = levels[-2] if len(levels) > 1 else None
+        step = (f"; the next coarser rung (`{prev['level']}`) differs from it by "
+                + " / ".join(f"{100 * e:.2f} %" for e in prev["eta_rel_error"]) if prev else "")
+        return [f"Mesh preset `{mesh}` is the finest rung of the mesh ladder (bench/rve_convergence.py), so its own "
+                f"error is not measured{step} in η_RVE at "
+                f"{' / '.join(f'{r:g}' for r in conv.get('rates', [0.01, 4, 1000]))} 1/s."]
+    for lev in levels:
         if lev.get("level") == mesh:
             errs = " / ".join(f"{100 * e:.2f} %" for e in lev["eta_rel_error"])
             return [f"Mesh preset `{mesh}`: η_RVE error against the finest rung {errs} at "
