@@ -181,6 +181,9 @@ def main(argv=None) -> int:
     except (SceneError, TableError, LawError, FileNotFoundError) as e:
         print(f"cfpeek: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the output went to a pager or `head` that has closed
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("cfpeek: interrupted; finished rates are cached and the next run resumes from them", file=sys.stderr)
         return 130
