@@ -330,13 +330,13 @@ def macro() -> str:
               "a₀ = 5 µm, b₀ = w₀ = 20 µm (illustrative). Rigid roller: gap 10 % below the tape thickness, "
               "same radius and speed.", "",
               "| tape | law | σ_y (kPa) | thickness reduction | spreading | peak wall rate (1/s) | D_ic after the "
-              "pass | rigid roller: peak pressure (MPa) | rigid roller: peak wall rate (1/s) |",
+              "pass | rigid roller: peak mean pressure F/(2W) (MPa) | rigid roller: peak wall rate (1/s) |",
               "|---|---|---|---|---|---|---|---|---|"]
         for tname, rows in atp["tapes"].items():
             for lname, r in rows.items():
                 L.append(f"| {tname} | {lname} | {r['sigma_y_Pa'] / 1e3:.1f} | {100 * r['thickness_reduction']:.3f} % "
                          f"| {100 * r['spreading']:.3f} % | {r['peak_wall_rate_1_per_s']:.3g} | {r['D_ic']:.3f} | "
-                         f"{r['rigid_peak_pressure_Pa'] / 1e6:.4g} | {r['rigid_peak_wall_rate_1_per_s']:.4g} |")
+                         f"{r['rigid_peak_mean_pressure_Pa'] / 1e6:.4g} | {r['rigid_peak_wall_rate_1_per_s']:.4g} |")
         crit = atp.get("critical_speed_m_per_s") or {}
         if crit:
             L += ["", f"Highest placement speed at which one pass at {atp['pressure_Pa'] / 1e3:g} kPa brings D_ic to 1 "
@@ -370,7 +370,8 @@ def macro() -> str:
                 for k in keys) + " |")
         ref = lad["reference"]
         L += ["", f"(b) Sub-step ladder of one pass at {ref['speed_m_per_s']:g} m/s under a Hertzian pressure (table law; "
-              f"{ref['pressure_thickness_Pa'] / 1e6:g} MPa for the thickness, h/h₀ = {ref['h_end_over_h0']:.4f}; "
+              f"{ref['pressure_thickness_Pa'] / 1e6:g} MPa over a {ref.get('footprint_thickness_m', 0) * 1e3:g} mm footprint "
+              f"for the thickness, h/h₀ = {ref['h_end_over_h0']:.4f}; "
               f"{ref['pressure_contact_Pa'] / 1e3:g} kPa for the contact, D_ic = {ref['D_ic']:.4f}); errors against "
               "the finest rung (max_change 2.5e-4), and the Newtonian D_ic against Lee & Springer's closed form "
               f"({ref['lee_springer_D_ic']:.5f}). The default is max_change = 0.005.", "",

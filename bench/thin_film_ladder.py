@@ -7,7 +7,8 @@ speed of a roller pass and of a 100-point process window.
     against the exact quadrature of thin_film.squeeze, over closing speeds 1e-8..1e-2 m/s,
     for the table law (shipped table) and a Bingham law; wall time to build the curve.
 (b) Time-step ladder of one compliant-roller pass (180 kPa, Hertz profile, 0.01 m/s, a
-    6.35 mm tape, table law; 1.2 MPa for the thickness so the tape flows): error of the
+    6.35 mm tape, table law; for the thickness 1.2 MPa over a given 20 mm footprint, so
+    that the tape flows): error of the
     final thickness and of D_ic against the finest rung, observed order, wall time per
     rung. The Newtonian D_ic rung errors are against Lee & Springer's closed form.
 (c) One pass (squeeze + contact, default step) and a 10 × 10 process window with the
@@ -57,7 +58,7 @@ for name, law in (("table", table), ("bingham", Bingham(2e3, 500.0))):
 out["curve_resolution"] = curve_rows
 
 # (b) time-step ladder of one pass
-rp = roller_pass(CompliantRoller(pressure=1.2e6, profile="hertz"), tape, 0.01)
+rp = roller_pass(CompliantRoller(pressure=1.2e6, profile="hertz", contact_length=0.02), tape, 0.01)
 rp_ic = roller_pass(CompliantRoller(profile="hertz"), tape, 0.01)
 curve = FlowCurve(table)
 ladder = []
@@ -90,7 +91,8 @@ for k in ("h_end_error", "D_ic_newtonian_error_vs_closed_form"):
     out[f"observed_order_{k}"] = float(np.polyfit(np.log(m[ok]), np.log(e[ok]), 1)[0]) if ok.sum() >= 2 else None
 out["step_ladder"] = ladder
 out["reference"] = {"h_end_over_h0": float(ref_sq.h[-1] / H), "D_ic": ref_ic.final, "lee_springer_D_ic": ls_exact,
-                    "pressure_thickness_Pa": 1.2e6, "pressure_contact_Pa": 180e3, "speed_m_per_s": 0.01}
+                    "pressure_thickness_Pa": 1.2e6, "footprint_thickness_m": 0.02, "pressure_contact_Pa": 180e3,
+                    "speed_m_per_s": 0.01}
 
 # (c) speed of a pass and of the window
 pass_at(table, tape, 180e3, 0.1, surface=surf, curve=curve)  # warm

@@ -61,7 +61,7 @@ print(f"table law: tau_y = {table_law.tau_y:.4g} Pa below {table_law.rate_y:.3g}
       f"Newtonian comparison: eta = {eta_N:.4g} Pa.s (the table at 100 1/s)")
 
 print(f"\n{'tape':>8} {'law':>10} {'sigma_y kPa':>12} {'dh/h0 %':>8} {'dW/W0 %':>8} {'peak rate':>10} {'D_ic':>6} "
-      f"{'rigid -10% gap: peak p kPa':>27}")
+      f"{'rigid -10% gap: peak mean p kPa':>32}")
 passes = {}
 for tname, tape in tapes.items():
     rows = {}
@@ -75,14 +75,14 @@ for tname, tape in tapes.items():
                "peak_wall_rate_1_per_s": float(sq.gamma_dot_max.max()), "D_ic": ic.final,
                "full_contact_ms": None if ic.t_full is None else ic.t_full * 1e3,
                "time_under_roller_s": r["pass"].t_end,
-               "rigid_peak_pressure_Pa": float(np.max(rig.F / (2 * rig.W))),
+               "rigid_peak_mean_pressure_Pa": float(np.max(rig.F / (2 * rig.W))),
                "rigid_peak_wall_rate_1_per_s": float(rig.gamma_dot_max.max())}
         rows[lname] = row
         if tname == "6.35 mm":
             passes[lname] = r
         print(f"{tname:>8} {lname:>10} {row['sigma_y_Pa'] / 1e3:12.1f} {100 * row['thickness_reduction']:8.3f} "
               f"{100 * row['spreading']:8.3f} {row['peak_wall_rate_1_per_s']:10.3g} {row['D_ic']:6.3f} "
-              f"{row['rigid_peak_pressure_Pa'] / 1e3:27.4g}")
+              f"{row['rigid_peak_mean_pressure_Pa'] / 1e3:32.4g}")
     summary["tapes"][tname] = rows
 
 tape = tapes["6.35 mm"]

@@ -30,13 +30,17 @@ spread over the whole length. This construction is our reading of Yang & Pitchum
 Cantor-set model written so that every stage is the same thin-film squeeze; its stage
 times reduce to theirs in form (a Stefan squeeze per generation) but it is not a
 transcription of their equations, and we have not compared it with their published
-curves.
+curves. Caveat: the fine generations are tall and narrow (height over half-width ≫ 1
+for the typical D ≈ 1.3, f ≈ 1.45), outside the lubrication approximation, as they are
+in the original model; the history records the largest such aspect ratio
+(``params['max_stage_aspect']``) and a warning is logged when it exceeds 1.
 
 Units: SI (m, Pa, s); loads per unit depth of asperity in N/m.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 
@@ -46,6 +50,8 @@ from ._util import log_bisect
 from ._util import positive as _pos
 from .laws import LawError, ShearLaw
 from .thin_film import FlowCurve, march
+
+log = logging.getLogger(__name__)
 
 __all__ = ["RectangularSurface", "CantorSurface", "ContactHistory", "intimate_contact", "lee_springer_newtonian",
            "critical_speed"]
@@ -145,9 +151,10 @@ class ContactHistory:
         D_ic: degree of intimate contact (–). stage: the index of the stage (0 = first
             squeezed) at each time.
         t_full: when D_ic reached 1 (s), or None.
-        stalled: at the end D_ic < 1 and the load on the asperity is within 1 % of its
-            yield load 2τ_y(b/2)²/a: the squeeze has stopped, or creeps to a stop, and
-            more time would not bring full contact.
+        stalled: D_ic < 1 at the end and the yield stress set the limit: the asperity has
+            spread to within 1 % of the width at which its yield load 2τ_y W³/(W₀h₀) (W
+            its half-width, W₀h₀ its area/2) equals the largest load of the pass, so more
+            time at that load would not bring full contact.
         params: surface, law and grid, for provenance.
     """
 
@@ -198,8 +205,13 @@ def intimate_contact(law: ShearLaw, surface: RectangularSurface | CantorSurface,
         D.extend(d[sl])
         st.extend([k] * len(hist.t[sl]))
         if hist.t_stop is None:
-            # stopped, or creeping to a stop: the load has come down to the asperity's yield load
-            stalled = bool(hist.F[-1] > 0 and hist.F_y[-1] >= 0.99 * hist.F[-1])
+            # the yield stress, not the time, limited the contact if the asperity has spread to
+            # within 1 % of the width at which its yield load 2τ_yW³/(W₀h₀) meets the largest load
+            # of the stage
+            F_max = float(np.max(hist.F))
+            if law.tau_y > 0 and F_max > 0:
+                W_lim = (F_max * 0.5 * stage.width * stage.height / (2.0 * law.tau_y)) ** (1.0 / 3.0)
+                stalled = bool(hist.W[-1] >= 0.99 * W_lim)
             break
         t0 = float(hist.t_stop)
     else:
@@ -209,9 +221,14 @@ def intimate_contact(law: ShearLaw, surface: RectangularSurface | CantorSurface,
         D.extend([1.0] * len(rest))
         st.extend([len(surface.stages()) - 1] * len(rest))
     D = np.minimum(np.array(D), 1.0)
+    used = surface.stages()[:max(st) + 1] if st else []
+    aspect = max((s_.height / (0.5 * s_.width) for s_ in used), default=0.0)
+    if aspect > 1:
+        log.warning("intimate contact: an asperity stage %.3g times taller than its half-width was squeezed; the "
+                    "thin-film (lubrication) squeeze is only approximate there", aspect)
     return ContactHistory(t=np.array(ts), D_ic=D, stage=np.array(st), t_full=t_full, stalled=stalled,
                           params={**surface.describe(), "law": law.describe(), "t_end_s": t_end,
-                                  "n_steps": int(n_steps)})
+                                  "n_steps": int(n_steps), "max_stage_aspect": aspect})
 
 
 def lee_springer_newtonian(surface: RectangularSurface, eta: float, pressure_integral) -> np.ndarray:

@@ -331,6 +331,12 @@ class TableLaw(ShearLaw):
         self._s_hi = (self._lt[-1] - self._lt[-2]) / (self._lg[-1] - self._lg[-2])
         self._s_lo = (self._lt[1] - self._lt[0]) / (self._lg[1] - self._lg[0])
 
+    @property
+    def max_rate(self) -> float:
+        """The largest rate (1/s) the law answers for: the table's last with
+        ``extrapolate='refuse'``, else inf."""
+        return float(self._g[-1]) if self.extrapolate == "refuse" else math.inf
+
     @classmethod
     def from_table(cls, table, *, sigma: float = 0.0, extrapolate: str = "power-law") -> "TableLaw":
         """From a :class:`micro.table.RheologyTable` (or the path of its HDF5 file):

@@ -219,6 +219,17 @@ def _laws(scene: Scene, table, stage: str):
 
 
 def _process(scene: Scene, table, out: Path) -> tuple[dict, list]:
+    """The [process] stage; a law or roller that refuses a point is a SceneError naming
+    the section."""
+    from .laws import LawError
+
+    try:
+        return _process_stage(scene, table, out)
+    except LawError as e:
+        raise SceneError(f"{scene.source}: [process] {e}") from None
+
+
+def _process_stage(scene: Scene, table, out: Path) -> tuple[dict, list]:
     from .laws import LawError
     from .plots import plot_process_window, plot_roller_pass
     from .process_window import pass_at, process_window
@@ -245,7 +256,7 @@ def _process(scene: Scene, table, out: Path) -> tuple[dict, list]:
                 rig = squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"],
                                         gap_rate=rp.gap_rate)
             except LawError as e:
-                raise SceneError(f"{scene.source}: [process] the {tname} tape with the {lname}: {e}") from None
+                raise LawError(f"the {tname} tape with the {lname}: {e}") from None
             sq, ic = r["squeeze"], r["contact"]
             rows[tname][lname] = {
                 "sigma_y_Pa": law.tau_y * tape.half_width / tape.thickness,
@@ -253,7 +264,7 @@ def _process(scene: Scene, table, out: Path) -> tuple[dict, list]:
                 "peak_wall_rate_1_per_s": float(sq.gamma_dot_max.max()),
                 "D_ic": None if ic is None else ic.final,
                 "time_under_roller_s": r["pass"].t_end, "contact_length_m": r["pass"].contact_length,
-                "rigid_peak_pressure_Pa": float(np.max(rig.F / (2 * rig.W))),
+                "rigid_peak_mean_pressure_Pa": float(np.max(rig.F / (2 * rig.W))),
                 "rigid_peak_wall_rate_1_per_s": float(rig.gamma_dot_max.max())}
             if w == c["widths"][0]:
                 passes[lname] = r
@@ -281,7 +292,9 @@ def _process(scene: Scene, table, out: Path) -> tuple[dict, list]:
                                                "sigma_y_Pa": w.sigma_y, "wall_s": w.wall_s}
                                            for k, w in windows.items()},
                "laws": {k: v.describe() for k, v in laws.items()}, "surface": surface.describe() if surface else None,
-               "critical_speed_m_per_s": critical}
+               "critical_speed_m_per_s": critical, "critical_speed_bracket_m_per_s": (1e-5, 10.0),
+               "required_pressure_bracket_Pa": (1e3, windows["table law"].params["max_pressure_Pa"]
+                                                if c["roller"]["contact_length"] is None else 1e8)}
     return summary, files
 
 
@@ -318,6 +331,25 @@ def _fe(scene: Scene, table, out: Path, comm):
 
 # --- the run ---------------------------------------------------------------------------------
 
+def _on_rank0(comm, fn):
+    """Run ``fn()`` on rank 0 only, and let every rank know whether it failed, so that no
+    rank is left waiting in a collective call while rank 0 has stopped."""
+    if comm is None or comm.size == 1:
+        return fn()
+    err = None
+    if comm.rank == 0:
+        try:
+            fn()
+        except Exception as e:  # noqa: BLE001 - re-raised below, on every rank
+            err = e
+    told = comm.bcast(None if err is None else (type(err).__name__, str(err), isinstance(err, SceneError)), root=0)
+    if err is not None:
+        raise err
+    if told is not None:
+        name, msg, scene_error = told
+        raise SceneError(msg) if scene_error else RuntimeError(f"rank 0 failed: {name}: {msg}")
+
+
 def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = True, report: bool = True) -> RunResult:
     """Run ``scene`` (a :class:`~macro.scene.Scene`, a TOML path or a built-in name) into
     ``out_dir``, with micro sweeps cached under ``cache_dir`` (default
@@ -346,7 +378,8 @@ def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = Tru
         t0 = time.perf_counter()
         res.two_fibre, res.computed["two_fibre"] = _two_fibre(scene, law, cache, comm, progress)
         res.wall_s["two_fibre"] = time.perf_counter() - t0
-        if rank0:
+
+        def write_two_fibre():
             from micro.plots import plot_two_fibre
 
             for v, r in res.two_fibre.items():
@@ -354,45 +387,56 @@ def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = Tru
                 res.files.append(out / f"two_fibre_{v}.h5")
             label = (lambda v: f"no polymer, {v}") if not scene["two_fibre"]["polymer"] else (lambda v: v)
             res.files.append(plot_two_fibre({label(v): r for v, r in res.two_fibre.items()}, out / "two_fibre.png"))
+
+        _on_rank0(comm, write_two_fibre)
     if scene.has("rve"):
         t0 = time.perf_counter()
         res.rve, res.computed["rve"] = _rve(scene, law, cache, comm, progress)
         res.wall_s["rve"] = time.perf_counter() - t0
-        if rank0:
+
+        def write_rve():
             for s, r in zip(scene["rve"]["seeds"], res.rve):
                 r.save(out / f"rve_seed{s}.h5")
                 res.files.append(out / f"rve_seed{s}.h5")
+
+        _on_rank0(comm, write_rve)
     if scene.has("table"):
         t0 = time.perf_counter()
         res.table, where = _table(scene, res.rve)
         res.computed["table"] = where
-        if rank0 and scene["table"]["source"] == "rve":
+
+        def write_table():
+            if scene["table"]["source"] != "rve":
+                return
             res.table.save(out / "table.h5")
             res.files.append(out / "table.h5")
             from micro.plots import plot_rve
 
             melt = law
-            eta = (lambda g: melt.shear_viscosity(g, strain=scene["rve"].get("strain", 0.05))) \
-                if hasattr(melt, "shear_viscosity") else None
-            res.files += plot_rve(res.rve[0], out / "rve.png", table=res.table, eta_melt=eta)
+            eta = (lambda g: melt.shear_viscosity(g, strain=0.05)) if hasattr(melt, "shear_viscosity") else None
+            res.files.extend(plot_rve(res.rve[0], out / "rve.png", table=res.table, eta_melt=eta))
+
+        _on_rank0(comm, write_table)
         res.wall_s["table"] = time.perf_counter() - t0
-    if scene.has("process") and rank0:
+    if scene.has("process"):  # cheap: rank 0 alone; the others learn whether it failed
         t0 = time.perf_counter()
-        res.process, files = _process(scene, res.table, out)
-        res.files += files
+
+        def process():
+            res.process, files = _process(scene, res.table, out)
+            res.files.extend(files)
+
+        _on_rank0(comm, process)
         res.wall_s["process"] = time.perf_counter() - t0
     if scene.has("fe"):
         t0 = time.perf_counter()
         res.fe, res.computed["fe"] = _fe(scene, res.table, out, comm)
-        if rank0:
-            res.fe.save(out / "fe_pass.h5")
-            res.files.append(out / "fe_pass.h5")
+        _on_rank0(comm, lambda: res.files.append(res.fe.save(out / "fe_pass.h5")))
         res.wall_s["fe"] = time.perf_counter() - t0
     res.wall_s["total"] = time.perf_counter() - t_start
     res.provenance = provenance(comm, scene=scene.name, scene_source=scene.source, cache=str(cache),
                                 wall_s=res.wall_s)
-    if rank0 and report:
+    if report:
         from .report import write_report
 
-        res.files.append(write_report(res))
+        _on_rank0(comm, lambda: res.files.append(write_report(res)))
     return res

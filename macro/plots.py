@@ -41,7 +41,12 @@ def plot_process_window(win, path, *, reference=None, labels=("table law", "Newt
                             linestyles="--", linewidths=0.9)
             ax.clabel(cr, fontsize=7, fmt="%g")
         if win.sigma_y > 0:
-            ax.axhline(win.sigma_y / 1e3, color="r", lw=1.2, label=f"σ_y = τ_yW₀/h₀ = {win.sigma_y / 1e3:.0f} kPa")
+            lab = (f"σ_y = τ_yW₀/h₀ = {win.sigma_y / 1e3:.0f} kPa" if win.flow_threshold == win.sigma_y else
+                   f"p̄ = πσ_y/4 = {win.flow_threshold / 1e3:.0f} kPa (Hertz peak at σ_y)")
+            ax.axhline(win.flow_threshold / 1e3, color="r", lw=1.2, label=lab)
+        if not win.valid.all():
+            ax.axhline(win.params.get("max_pressure_Pa", np.nan) / 1e3, color="k", ls=":", lw=1,
+                       label="the roller's Hertz limit (a/R = 0.5)")
         if key == "D_ic" and win.required_pressure is not None:
             ok = np.isfinite(win.required_pressure)
             ax.plot(U[ok], win.required_pressure[ok] / 1e3, "k.-", label=f"D_ic = 1 ({labels[0]})")

@@ -8,7 +8,11 @@ intimate contact of its asperities (:mod:`macro.intimate_contact`). The window h
 
 * σ_y = τ_y W₀/h₀, the least pressure at which the whole tape yields at entry (the
   global compressive yield stress of the paper's sec. 3.3; 0 for a law without a yield
-  stress). Below it the tape does not spread at all.
+  stress). The tape spreads only where the contact pressure exceeds it: under a
+  uniform footprint when p̄ > σ_y, under a Hertzian one when its peak 4p̄/π does, i.e.
+  p̄ > πσ_y/4 (``flow_threshold``, in mean pressure).
+* Points whose pressure the roller's Hertz footprint cannot carry (a/R > 0.5, see
+  :mod:`macro.roller`) are NaN, and ``valid`` is False there.
 * the thickness reduction 1 − h/h₀ and the spreading W/W₀ − 1 at the end of the pass,
   the peak wall shear rate, the degree of intimate contact reached, and whether D_ic
   reached 1;
@@ -37,9 +41,9 @@ __all__ = ["ProcessWindow", "process_window", "required_pressure", "pass_at"]
 
 log = logging.getLogger(__name__)
 
-_FIELDS = ("thickness_reduction", "spreading", "D_ic", "full_contact", "peak_rate", "flows", "time_under_roller",
-           "contact_length")
-_UNITS = {"speeds": "m/s", "pressures": "Pa", "thickness_reduction": "1", "spreading": "1", "D_ic": "1",
+_FIELDS = ("valid", "thickness_reduction", "spreading", "D_ic", "full_contact", "peak_rate", "flows",
+           "time_under_roller", "contact_length")
+_UNITS = {"valid": "bool", "speeds": "m/s", "pressures": "Pa", "thickness_reduction": "1", "spreading": "1", "D_ic": "1",
           "full_contact": "bool", "peak_rate": "1/s", "flows": "bool", "time_under_roller": "s",
           "contact_length": "m", "required_pressure": "Pa"}
 
@@ -51,6 +55,9 @@ class ProcessWindow:
     Attributes (arrays of shape (n_p, n_U) unless said):
         speeds (m/s), pressures (mean contact pressure, Pa);
         sigma_y: τ_y W₀/h₀ (Pa), the least pressure at which the tape yields at entry;
+        flow_threshold: the least mean pressure p̄ (Pa) at which it yields somewhere in
+            the footprint (σ_y uniform, πσ_y/4 Hertzian);
+        valid: the roller can carry the point's pressure (NaN elsewhere);
         thickness_reduction: 1 − h_end/h₀; spreading: W_end/W₀ − 1;
         D_ic: degree of intimate contact at the end of the pass (NaN-free; 0 when no
             surface was given), full_contact: D_ic reached 1;
@@ -64,6 +71,8 @@ class ProcessWindow:
     speeds: np.ndarray
     pressures: np.ndarray
     sigma_y: float
+    flow_threshold: float
+    valid: np.ndarray
     thickness_reduction: np.ndarray
     spreading: np.ndarray
     D_ic: np.ndarray
@@ -84,7 +93,8 @@ class ProcessWindow:
         if self.required_pressure is not None:
             arrays["required_pressure"] = np.asarray(self.required_pressure, dtype=float)
         write_h5_record(path, "process_window", arrays=arrays, units={k: _UNITS[k] for k in arrays},
-                        meta={"params": self.params}, attrs={"sigma_y_Pa": self.sigma_y, "wall_s": self.wall_s})
+                        meta={"params": self.params}, attrs={"sigma_y_Pa": self.sigma_y, "wall_s": self.wall_s,
+                                                             "flow_threshold_Pa": self.flow_threshold})
         return Path(path)
 
     @classmethod
@@ -92,16 +102,17 @@ class ProcessWindow:
         from micro.io import read_h5_record
 
         names = ("speeds", "pressures") + _FIELDS
+        attrs = ("sigma_y_Pa", "wall_s", "flow_threshold_Pa")
         try:
             rec = read_h5_record(path, "process_window", arrays=names + ("required_pressure",), meta=("params",),
-                                 attrs=("sigma_y_Pa", "wall_s"))
+                                 attrs=attrs)
         except KeyError:
-            rec = read_h5_record(path, "process_window", arrays=names, meta=("params",), attrs=("sigma_y_Pa", "wall_s"))
+            rec = read_h5_record(path, "process_window", arrays=names, meta=("params",), attrs=attrs)
         kw = {k: rec[k] for k in names}
-        for k in ("full_contact", "flows"):
+        for k in ("full_contact", "flows", "valid"):
             kw[k] = kw[k].astype(bool)
-        return cls(**kw, sigma_y=float(rec["sigma_y_Pa"]), required_pressure=rec.get("required_pressure"),
-                   params=rec["params"], wall_s=float(rec["wall_s"]))
+        return cls(**kw, sigma_y=float(rec["sigma_y_Pa"]), flow_threshold=float(rec["flow_threshold_Pa"]),
+                   required_pressure=rec.get("required_pressure"), params=rec["params"], wall_s=float(rec["wall_s"]))
 
 
 def _roller(p, roller_kw):
@@ -142,8 +153,15 @@ def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
     shape = (pressures.size, speeds.size)
     out = {k: np.zeros(shape) for k in _FIELDS}
     h0, W0 = tape.thickness, tape.half_width
+    p_ok = CompliantRoller(pressure=1.0, **roller_kw).max_pressure
     for i, p in enumerate(pressures):
+        if p > p_ok:  # beyond the roller's Hertz footprint
+            for k in _FIELDS:
+                out[k][i, :] = np.nan
+            out["valid"][i, :] = 0.0
+            continue
         for j, U in enumerate(speeds):
+            out["valid"][i, j] = 1.0
             r = pass_at(law, tape, p, U, surface=surface, roller_kw=roller_kw, n_steps=n_steps, curve=curve)
             sq, ic, rp = r["squeeze"], r["contact"], r["pass"]
             out["thickness_reduction"][i, j] = 1.0 - sq.h[-1] / h0
@@ -159,11 +177,15 @@ def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
     if find_required:
         req = np.array([required_pressure(law, tape, surface, U, roller_kw=roller_kw, n_steps=n_steps, p_max=p_max,
                                           curve=curve) for U in speeds])
-    for k in ("full_contact", "flows"):
-        out[k] = out[k].astype(bool)
+    for k in ("full_contact", "flows", "valid"):
+        out[k] = np.nan_to_num(out[k], nan=0.0).astype(bool)
     params = {"tape": {"thickness_m": h0, "width_m": tape.width}, "roller": {"kind": "compliant", **roller_kw},
-              "law": law.describe(), "surface": surface.describe() if surface else None, "n_steps": int(n_steps)}
-    win = ProcessWindow(speeds=speeds, pressures=pressures, sigma_y=law.tau_y * W0 / h0, required_pressure=req,
+              "law": law.describe(), "surface": surface.describe() if surface else None, "n_steps": int(n_steps),
+              "max_pressure_Pa": p_ok}
+    sigma_y = law.tau_y * W0 / h0
+    hertz = roller_kw.get("profile", "uniform") == "hertz"
+    win = ProcessWindow(speeds=speeds, pressures=pressures, sigma_y=sigma_y,
+                        flow_threshold=sigma_y * (math.pi / 4 if hertz else 1.0), required_pressure=req,
                         params=params, wall_s=time.perf_counter() - t0, **out)
     log.info("process window %d x %d in %.2f s", *shape, win.wall_s)
     return win
@@ -175,14 +197,15 @@ def required_pressure(law: ShearLaw, tape: Tape, surface, speed: float, *, rolle
     """The least mean roller pressure (Pa) at which D_ic reaches 1 within one pass at
     ``speed`` (m/s): bisection in log p between ``p_min`` and ``p_max`` to ``rtol``
     (D_ic at the end of a pass grows with the pressure). ``p_max`` defaults to 100 MPa
-    for a given footprint, and for a Hertz footprint to the pressure at which the
-    footprint half-length reaches the roller radius (p = π E*/8), where the line
-    contact no longer holds. inf if even ``p_max`` does not reach full contact."""
+    for a given footprint, and for a Hertz footprint to the largest pressure the roller
+    accepts (:attr:`~macro.roller.CompliantRoller.max_pressure`, a/R = 0.5). inf if even
+    ``p_max`` does not reach full contact; ``p_min`` if that already does (an upper
+    bound, then: the least pressure is at most ``p_min``)."""
     curve = curve or FlowCurve(law)
     roller_kw = dict(roller_kw or {})
     if p_max is None:
         probe = CompliantRoller(pressure=1.0, **roller_kw)
-        p_max = 1e8 if probe.contact_length is not None else 0.999 * math.pi * probe.modulus / 8.0
+        p_max = 1e8 if probe.contact_length is not None else probe.max_pressure
 
     def full(p):
         rp = roller_pass(_roller(p, roller_kw), tape, speed)

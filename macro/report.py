@@ -141,29 +141,42 @@ def write_report(res) -> Path:
               f"{100 * sc['process']['rigid_gap_reduction']:g} %. Laws: " + "; ".join(_law_line(k, v) for k, v in
                                                                        p["laws"].items()) + ".", "",
               "| tape | law | σ_y (kPa) | thickness reduction | spreading | peak wall rate (1/s) | D_ic | rigid: peak "
-              "pressure (MPa) | rigid: peak wall rate (1/s) |", "|---|---|---|---|---|---|---|---|---|"]
+              "mean pressure F/(2W) (MPa) | rigid: peak wall rate (1/s) |", "|---|---|---|---|---|---|---|---|---|"]
         for tname, rows in p["passes"].items():
             for lname, r in rows.items():
                 L.append(f"| {tname} | {lname} | {r['sigma_y_Pa'] / 1e3:.1f} | {100 * r['thickness_reduction']:.3f} % "
                          f"| {100 * r['spreading']:.3f} % | {r['peak_wall_rate_1_per_s']:.3g} | "
-                         f"{_fmt(r['D_ic'], '{:.3f}')} | {r['rigid_peak_pressure_Pa'] / 1e6:.4g} | "
+                         f"{_fmt(r['D_ic'], '{:.3f}')} | {r['rigid_peak_mean_pressure_Pa'] / 1e6:.4g} | "
                          f"{r['rigid_peak_wall_rate_1_per_s']:.4g} |")
         L += ["", f"Paper: σ_y {PAPER['sigma_y']}; strain rates under the roller {PAPER['rates_under_roller']}.", ""]
         crit = p.get("critical_speed_m_per_s") or {}
         if crit:
+            lo, hi = p.get("critical_speed_bracket_m_per_s", (1e-5, 10.0))
+
+            def speed(v):
+                if v is None:
+                    return f"none down to {lo:g} m/s"
+                return f"≥ {hi:g} m/s (the top of the search)" if v >= hi else f"{v:.4g} m/s"
+
             L += [f"Highest placement speed at which one pass at {sc['process']['pressure'] / 1e3:g} kPa brings D_ic "
-                  "to 1: " + "; ".join(f"{k} " + ("never (a yield stress stops the asperities)" if v is None else
-                                                  f"{v:.4g} m/s") for k, v in crit.items()) + ".", ""]
+                  "to 1: " + "; ".join(f"{k} {speed(v)}" for k, v in crit.items()) + ".", ""]
         w = p["windows"]
         if any(x["required_pressure_Pa"] is not None for x in w.values()):
             names = list(w)
-            L += ["Least pressure for D_ic = 1 in one pass (– : beyond the roller's Hertz range):", "",
+            p_lo = p.get("required_pressure_bracket_Pa", (1e3, None))[0]
+            top = p.get("required_pressure_bracket_Pa", (None, None))[1]
+            dash = (f"not reached up to {top / 1e3:.0f} kPa, the most the roller's Hertz footprint carries (a/R = 0.5)"
+                    if sc["process"]["roller"]["contact_length"] is None else f"not reached up to {top / 1e6:g} MPa")
+            L += [f"Least pressure for D_ic = 1 in one pass (–: {dash}):", "",
                   "| speed (m/s) | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
             for i, U in enumerate(w[names[0]]["speeds_m_per_s"]):
                 cells = []
                 for n in names:
                     rp = w[n]["required_pressure_Pa"]
-                    cells.append("–" if rp is None or not np.isfinite(rp[i]) else f"{rp[i] / 1e3:.1f} kPa")
+                    if rp is None or not np.isfinite(rp[i]):
+                        cells.append("–")
+                    else:
+                        cells.append(f"≤ {p_lo / 1e3:g} kPa" if rp[i] <= p_lo else f"{rp[i] / 1e3:.1f} kPa")
                 L.append(f"| {U:.4g} | " + " | ".join(cells) + " |")
             L.append("")
         L += ["Thin-film error at the default sub-step: about 1e-5 in h and D_ic (docs/results/macro.md).", "",

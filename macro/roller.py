@@ -15,7 +15,9 @@ time t since it entered the contact:
       a = 8 R p̄ / (π E*)    (from p̄ = π E* a/(8R), the mean of the Hertz profile),
 
   the force per unit roller length being F′ = 2 a p̄. The pressure is uniform over the
-  footprint or Hertzian, p(x) = (4p̄/π)(1 − x²/a²)^{1/2}; both have the mean p̄.
+  footprint or Hertzian, p(x) = (4p̄/π)(1 − x²/a²)^{1/2}; both have the mean p̄. The
+  line contact needs a ≪ R: a footprint with a/R > 0.5 is refused, and a pass records
+  a/R (``params['a_over_R']``) and whether it is at most 0.2 (``params['hertz_fair']``).
 * **Rigid roller** (a metal roller set to a gap). The gap at a distance x before the nip
   is the circle h(x) = h_min + R − (R² − x²)^{1/2}; the tape is touched where
   h(x) = h₀, at x₀ = −(R² − (R − (h₀ − h_min))²)^{1/2}, and is squeezed until the nip
@@ -38,7 +40,11 @@ import numpy as np
 from ._util import positive as _pos
 from .laws import LawError
 
-__all__ = ["Tape", "CompliantRoller", "RigidRoller", "RollerPass", "roller_pass"]
+__all__ = ["Tape", "CompliantRoller", "RigidRoller", "RollerPass", "roller_pass", "HERTZ_MAX_RATIO",
+           "HERTZ_GOOD_RATIO"]
+
+HERTZ_MAX_RATIO = 0.5  # a/R beyond which a Hertz footprint is refused
+HERTZ_GOOD_RATIO = 0.2  # a/R up to which the line contact is a fair approximation
 
 
 @dataclass(frozen=True)
@@ -98,6 +104,12 @@ class CompliantRoller:
             return 8.0 * self.radius * self.pressure / (math.pi * self.modulus)
         # F′ = π E* a²/(4R)
         return math.sqrt(4.0 * self.radius * self.force / (math.pi * self.modulus))
+
+    @property
+    def max_pressure(self) -> float:
+        """The largest mean pressure (Pa) for which a Hertz footprint is accepted
+        (a/R = HERTZ_MAX_RATIO: p̄ = HERTZ_MAX_RATIO·πE*/8); inf for a given footprint."""
+        return math.inf if self.contact_length is not None else HERTZ_MAX_RATIO * math.pi * self.modulus / 8.0
 
     @property
     def mean_pressure(self) -> float:
@@ -196,17 +208,20 @@ def roller_pass(roller: CompliantRoller | RigidRoller, tape: Tape, speed: float)
     U = _pos("the placement speed", speed, "m/s")
     if isinstance(roller, CompliantRoller):
         a = roller.half_contact
-        if a >= roller.radius:
-            raise LawError(f"the footprint half-length {a:g} m is not small against the roller radius "
-                           f"{roller.radius:g} m: the Hertz line contact does not hold (stiffer roller or lower "
-                           "pressure, or give contact_length)")
+        ratio = None if roller.contact_length is not None else a / roller.radius
+        if ratio is not None and ratio > HERTZ_MAX_RATIO:
+            raise LawError(f"the Hertz footprint half-length {a:g} m is {ratio:.2f} of the roller radius "
+                           f"{roller.radius:g} m (more than {HERTZ_MAX_RATIO}): the line contact does not hold; "
+                           f"lower the pressure below {roller.max_pressure:g} Pa, give a stiffer roller, or give "
+                           "contact_length")
         pbar = roller.mean_pressure
         return RollerPass(kind="pressure", speed=U, contact_length=2 * a, t_end=2 * a / U, tape=tape,
                           mean_pressure=pbar, force_per_length=2 * a * pbar, profile=roller.profile,
                           radius=roller.radius,
                           params={"roller": "compliant", "pressure_Pa": pbar, "radius_m": roller.radius,
                                   "modulus_Pa": roller.modulus, "contact_length_m": 2 * a,
-                                  "profile": roller.profile, "speed_m_per_s": U,
+                                  "profile": roller.profile, "speed_m_per_s": U, "a_over_R": ratio,
+                                  "hertz_fair": ratio is None or ratio <= HERTZ_GOOD_RATIO,
                                   "tape_thickness_m": tape.thickness, "tape_width_m": tape.width})
     if isinstance(roller, RigidRoller):
         R, h0, hm = roller.radius, tape.thickness, roller.gap

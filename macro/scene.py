@@ -81,7 +81,7 @@ class SceneError(ValueError):
 REQUIRED = object()
 
 SCHEMA: dict = {
-    "name": ("str", REQUIRED, None),
+    "name": ("name", REQUIRED, None),
     "description": ("str", "", None),
     "melt": {
         "law": ("choice", "maxwell", ("maxwell", "cross", "carreau-yasuda", "newtonian")),
@@ -167,6 +167,13 @@ def _check_value(src, path, kind, value, extra):
     if kind == "str":
         if not isinstance(value, str):
             raise SceneError(f"{w}: must be a string, got {value!r}")
+        return value
+    if kind == "name":
+        import re
+
+        if not isinstance(value, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]*", value):
+            raise SceneError(f"{w}: must be a name of letters, digits, '.', '_' or '-' (it names the output "
+                             f"folder), got {value!r}")
         return value
     if kind == "path":
         if not isinstance(value, str) or not value:
@@ -307,6 +314,19 @@ def _cross_check(src, d):
         s = d["process"]["surface"]
         if s["kind"] == "cantor" and not (1.0 < s["D"] < 2.0):
             raise SceneError(f"{src}: [process.surface] D: the fractal dimension must lie in (1, 2), got {s['D']!r}")
+        if s["kind"] == "cantor" and not s["f"] > 1.0:
+            raise SceneError(f"{src}: [process.surface] f: the scaling ratio must be > 1, got {s['f']!r}")
+        if s["kind"] == "cantor" and not 1 <= s["n_gen"] <= 60:
+            raise SceneError(f"{src}: [process.surface] n_gen: must be from 1 to 60, got {s['n_gen']!r}")
+        r = d["process"]["roller"]
+        if r["contact_length"] is None:  # a Hertz footprint: a/R = 8p/(πE*) must stay ≤ 0.5
+            from .roller import HERTZ_MAX_RATIO
+
+            p_max = HERTZ_MAX_RATIO * math.pi * r["modulus"] / 8.0
+            if d["process"]["pressure"] > p_max:
+                raise SceneError(f"{src}: [process] pressure: {d['process']['pressure']:g} Pa needs a Hertz footprint "
+                                 f"longer than {HERTZ_MAX_RATIO} of the roller radius; at most {p_max:g} Pa with "
+                                 "[process.roller] modulus as given (or give contact_length)")
         if not 0 < d["process"]["rigid_gap_reduction"] < 1:
             raise SceneError(f"{src}: [process] rigid_gap_reduction: must lie in (0, 1)")
     if "fe" in d and not 0 < d["fe"]["gap_reduction"] < 0.6:
@@ -364,6 +384,9 @@ def override(scene: Scene, settings) -> Scene:
         parts = key.strip().split(".")
         if not all(parts):
             raise SceneError(f"{scene.source}: override key {key!r} is not section.key")
+        if parts in (["melt", "data"], ["table", "source"]) and isinstance(value, str) \
+                and value not in ("rve", "shipped") and not Path(value).is_absolute():
+            value = str(Path(value).resolve())  # a path given on the command line is relative to where it is run
         node = raw
         for part in parts[:-1]:
             node = node.setdefault(part, {})
@@ -384,7 +407,15 @@ def _dump_toml(d: dict) -> str:
         if isinstance(v, (int, float)):
             return repr(v)
         if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+            out = []
+            for ch in v:
+                if ch in ('"', "\\"):
+                    out.append("\\" + ch)
+                elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+                    out.append(f"\\u{ord(ch):04x}")
+                else:
+                    out.append(ch)
+            return '"' + "".join(out) + '"'
         if isinstance(v, list):
             return "[" + ", ".join(val(x) for x in v) + "]"
         if isinstance(v, dict):

@@ -182,14 +182,17 @@ class FlowCurve:
     """The flow rate of a law between no-slip walls, tabulated once for every gap.
 
     q(G, h) = h² φ(τ_w) with τ_w = G h/2: the flow rate scaled by h² depends on the wall
-    stress alone. φ is tabulated on ``n`` points of τ_w, log-spaced above τ_y (clustered
-    at the yield point), from the stress at ``rate_lo`` to that at ``rate_hi`` (1/s);
+    stress alone. φ is tabulated on ``n`` points of τ_w up to the stress at ``rate_hi``
+    (1/s; for a law that refuses to extrapolate, its largest rate): for a law without a
+    yield stress log-spaced from the stress at ``rate_lo``; for a yield-stress law at
+    τ_y + (τ_hi − τ_y)·10^[−12, 0], clustered at the yield point (``rate_lo`` unused).
     G(q, h) is then an interpolation (monotone, in log-log), with a relative error the
     tests measure against :func:`pressure_gradient`.
     """
 
     def __init__(self, law: ShearLaw, *, rate_lo: float = 1e-9, rate_hi: float = 1e7, n: int = 400):
         self.law = law
+        rate_hi = min(rate_hi, getattr(law, "max_rate", math.inf))
         ty = law.tau_y
         t_hi = float(law.tau(np.array([rate_hi]))[0])
         if ty > 0:
@@ -294,11 +297,19 @@ def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_st
     """The strip under a load ``force(t, W)`` (N/m: the load may depend on the current
     half-width, as a pressure does) at the output times ``ts`` (s, increasing), its
     volume kept (W h = W₀ h₀). h is advanced by the trapezoidal rule (Heun), each output
-    interval cut into sub-steps so that neither h nor the load changes by more than
-    ``max_change`` (relative) in one (the load's sub-steps no shorter than 1e-3 of the
-    output interval). With ``W_stop`` (m) the march ends when the half-width reaches it (time
-    interpolated within the sub-step) and the history ends at that instant."""
+    interval cut into sub-steps so that h changes by at most ``max_change`` and the load
+    by at most 2 ``max_change`` (relative) in one (the load's sub-steps no shorter than
+    1e-3 of the output interval). With ``W_stop`` (m, > W₀) the march ends when the
+    half-width reaches it (time interpolated within the sub-step) and the history ends
+    at that instant."""
     law = curve.law
+    h0 = float(_check_positive("h0", h0))
+    W0 = float(_check_positive("W0", W0))
+    ts = np.asarray(ts, dtype=float)
+    if ts.ndim != 1 or ts.size < 1 or not np.all(np.isfinite(ts)) or np.any(np.diff(ts) < 0):
+        raise LawError("the output times must be a finite, non-decreasing 1-D array")
+    if W_stop is not None and not W_stop > W0:
+        raise LawError(f"W_stop = {W_stop!r} m must exceed the starting half-width W0 = {W0:g} m")
     A = W0 * h0
     if not (0 < max_change <= 0.1):
         raise LawError(f"max_change must lie in (0, 0.1], got {max_change!r}")
@@ -339,7 +350,7 @@ def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_st
             h_new = h - 0.5 * dt * (v0 + v1)
             if h_new <= 0:
                 raise LawError(f"the gap closed by t = {tt + dt:g} s")
-            if W_stop is not None and A / h_new >= W_stop:
+            if W_stop is not None and A / h_new >= W_stop and h_new < h:
                 h_stop = A / W_stop  # linear in h within the sub-step
                 t_stop = tt + dt * (h - h_stop) / (h - h_new)
                 h = h_stop

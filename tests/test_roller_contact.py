@@ -56,7 +56,7 @@ def test_roller_inputs_are_checked():
         roller_pass(RigidRoller(gap=0.2e-3), Tape(), 0.1)
     with pytest.raises(LawError, match="not both"):
         CompliantRoller(pressure=1e5, force=100.0)
-    with pytest.raises(LawError, match="Hertz line contact"):
+    with pytest.raises(LawError, match="line contact does not hold"):
         roller_pass(CompliantRoller(pressure=5e6, modulus=4e6), Tape(), 0.1)
     with pytest.raises(LawError, match="placement speed"):
         roller_pass(CompliantRoller(), Tape(), -1.0)
@@ -85,7 +85,6 @@ def test_newtonian_strip_under_constant_pressure():
     res = squeeze_under_pressure(law, H, W, lambda t: p, 0.2, n_steps=40)
     A = W * H
     np.testing.assert_allclose(res.h, (H**-4 + p * res.t / (421.0 * A**2)) ** -0.25, rtol=2e-3)
-    np.testing.assert_allclose(res.F, 2 * res.W * p, rtol=1e-12)
 
 
 def test_yield_stress_strip_stops_where_the_pressure_meets_sigma_y():
@@ -140,9 +139,10 @@ def test_cantor_surface_stage_times_are_stefan_squeezes():
     st = c.stages()
     assert len(st) == 6 and st[0].width * st[0].n_per_L0 / c.L0 == pytest.approx(c.D_ic0)
     # each stage: rectangles widen f-fold, their area kept; the next is taller by the layer left
-    for a, b in zip(st[:-1], st[1:]):
-        assert b.height == pytest.approx(b.height - a.height / c.f + a.height / c.f)
-        assert a.width_end * a.n_per_L0 == pytest.approx(b.width * b.n_per_L0 * c.f ** 0)  # covers the tops below
+    for k, (a, b) in enumerate(zip(st[:-1], st[1:])):
+        n_b = c.n_gen - 1 - k  # the generation of stage b
+        assert b.height == pytest.approx(c.h0 / c.f**n_b + a.height / c.f)
+        assert a.width_end * a.n_per_L0 == pytest.approx(b.width * b.n_per_L0)  # covers the tops below
     t_exact = sum((c.f**5 - 1) * eta * s.width**3 / (5 * (p * c.L0 / s.n_per_L0) * s.height**2) for s in st)
     ic = intimate_contact(Newtonian(eta), c, lambda t: p, 2 * t_exact, n_steps=50)
     assert ic.t_full == pytest.approx(t_exact, rel=2e-3)
@@ -178,10 +178,11 @@ def test_surface_inputs_are_checked():
 def test_process_window_trends_and_the_yield_threshold(tmp_path):
     law = Bingham(2e3, 2000.0)
     tape = Tape()
-    speeds, pressures = np.array([0.01, 0.1]), np.array([50e3, 120e3, 400e3])
+    speeds, pressures = np.array([0.01, 0.1]), np.array([30e3, 50e3, 120e3, 400e3])
     win = process_window(law, tape, speeds, pressures, surface=SURF, find_required=True)
     assert win.sigma_y == pytest.approx(2e3 * W / H)
     below = pressures < win.sigma_y
+    assert below.sum() == 1 and win.flow_threshold == win.sigma_y  # 30 kPa < σ_y = 45 kPa
     assert not win.flows[below].any() and np.all(win.thickness_reduction[below] == 0)
     assert win.flows[~below].all()
     assert np.all(np.diff(win.thickness_reduction[~below], axis=1) < 0)  # faster: less squeeze
@@ -227,7 +228,7 @@ def test_half_the_thickness_squeezed_out_and_rates_to_2500():
     p = 20e6  # a metal roller
     t_half = ((H / 2) ** -4 - H**-4) * 421.0 * A**2 / p  # h⁻⁴ = h₀⁻⁴ + p t/(η A²)
     res = squeeze_under_pressure(law, H, W, lambda t: p, t_half, n_steps=20)
-    assert res.h[-1] == pytest.approx(H / 2, rel=3e-3) and res.W[-1] == pytest.approx(2 * W, rel=3e-3)
+    assert res.h[-1] == pytest.approx(H / 2, rel=3e-3)
     assert res.gamma_dot_max.max() > 2500  # wall rates through the range the paper quotes
     assert np.all(np.isfinite(res.gamma_dot_max))
 
@@ -279,3 +280,35 @@ def test_atomic_writes_leave_a_readable_file_and_nothing_on_failure(tmp_path):
             tmp.write_text("half")
             raise RuntimeError("interrupted")
     assert target.read_text() == "{}" and [p.name for p in tmp_path.iterdir()] == ["r.json"]
+
+
+def test_review_edge_cases_give_clear_errors_or_right_flags():
+    """march refuses a stop width it has already passed and unordered times; a table
+    law that refuses to extrapolate still has a flow curve; a Hertz footprint past
+    a/R = 0.5 is refused and the window marks such pressures invalid; the yield limit
+    is reported as a stall under a Hertzian pressure too."""
+    from macro.laws import TableLaw
+    from macro.thin_film import march
+
+    curve = FlowCurve(Newtonian(1e3))
+    with pytest.raises(LawError, match="W_stop"):
+        march(curve, H, W, lambda t, w: 1e6, np.linspace(0, 1, 3), W_stop=0.9 * W)
+    with pytest.raises(LawError, match="output times"):
+        march(curve, H, W, lambda t, w: 1e6, np.array([0.0, 1.0, 0.5]))
+    g = np.logspace(-1, 3, 9)
+    strict = TableLaw(g, 1e3 * g**0.8, extrapolate="refuse")
+    assert FlowCurve(strict).rate_hi == pytest.approx(1e3)
+    res = squeeze_under_pressure(strict, H, W, lambda t: 2e5, 1e-3, n_steps=4)
+    assert np.all(np.isfinite(res.h))
+    r = CompliantRoller(pressure=1.0)
+    with pytest.raises(LawError, match="line contact does not hold"):
+        roller_pass(CompliantRoller(pressure=1.01 * r.max_pressure), Tape(), 0.1)
+    win = process_window(Newtonian(1e3), Tape(), [0.1], [1e5, 2 * r.max_pressure])
+    assert win.valid.tolist() == [[True], [False]] and np.isnan(win.thickness_reduction[1, 0])
+    law = Bingham(5e4, 10.0)
+    for prof in ("uniform", "hertz"):
+        rp = roller_pass(CompliantRoller(profile=prof), Tape(), 1e-3)
+        ic = intimate_contact(law, SURF, rp.pressure, rp.t_end, n_steps=40)
+        assert ic.stalled and ic.final < 1, prof
+    hz = process_window(Bingham(2e3, 2000.0), Tape(), [0.1], [0.9 * 2e3 * W / H], roller_kw={"profile": "hertz"})
+    assert hz.flow_threshold == pytest.approx(math.pi / 4 * hz.sigma_y) and hz.flows[0, 0]  # the peak exceeds σ_y

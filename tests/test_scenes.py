@@ -43,7 +43,7 @@ def test_every_builtin_scene_is_valid():
 
 
 @pytest.mark.parametrize("text, message", [
-    ('name = 1', "name: must be a string"),
+    ('name = 1', "name: must be a name of letters"),
     ('description = "x"', "name: missing"),
     ('name = "x"\n[rve]\nsedes = [1]', "[rve] unknown key 'sedes' (allowed: mesh, seeds"),
     ('name = "x"\n[rve]\nmesh = "corse"', "[rve] mesh: 'corse' is not one of coarse, medium, fine, paper"),
@@ -55,6 +55,15 @@ def test_every_builtin_scene_is_valid():
     ('name = "x"\n[table]\nsource = "shipped"\n[process.roller]\nradius = -1', "[process.roller] radius: must be a "
      "positive number"),
     ('name = "x"\n[turbo]\nx = 1', "unknown key 'turbo'"),
+    ('name = "../up"', "name: must be a name of letters"),
+    ('name = "x"\n[table]\nsource = "shipped"\n[process]\npressure = 1e6', "[process] pressure: 1e+06 Pa needs a "
+     "Hertz footprint"),
+    ('name = "x"\n[table]\nsource = "shipped"\n[process.surface]\nkind = "cantor"\nf = 0.5',
+     "[process.surface] f: the scaling ratio must be > 1"),
+    ('name = "x"\n[table]\nsource = "shipped"\n[process.surface]\nkind = "cantor"\nn_gen = 100',
+     "[process.surface] n_gen: must be from 1 to 60"),
+    ('name = "x"\n[two_fibre]\nn_steps = 0', "[two_fibre] n_steps: must be a whole number ≥ 1"),
+    ('name = "x"\n[table]\nsource = "shipped"\n[fe]\nmesh_size = 0.8', "[fe] mesh_size: the element size"),
     ('name = = "x"', "not valid TOML"),
 ])
 def test_bad_scenes_are_refused_with_the_key_named(text, message):
@@ -69,6 +78,15 @@ def test_overrides_are_validated_and_applied():
     assert sc["two_fibre"]["mesh"] == "default"  # untouched
     with pytest.raises(SceneError, match="mesh: 'corse'"):
         override(load_scene("paper"), ["rve.mesh=corse"])
+    odd = parse_scene('name = "x"\ndescription = """two\nlines, a \\\\ and a "quote" """\n[rve]\n', "odd.toml")
+    assert odd.data["description"] == 'two\nlines, a \\ and a "quote" '
+    again = override(odd, ["rve.seeds=[1]"])  # written out and parsed again: the newline survives
+    assert again["rve"]["seeds"] == [1] and again.data["description"] == odd.data["description"]
+    import os
+
+    rel = override(parse_scene('name = "x"\n[table]\nsource = "shipped"', "/some/dir/x.toml"),
+                   ["table.source=t.h5"])
+    assert rel["table"]["source"] == os.path.abspath("t.h5")  # relative to where the command runs
 
 
 # --- the command line: exit codes and one-line errors ------------------------------------------
@@ -147,7 +165,8 @@ def test_linear_melt_needs_no_newton_and_no_springs_no_friction_solve(tmp_path, 
                      'rates = [0.01, 100.0]\nsprings = false\n')
     res = run_scene(sc, tmp_path / "out", cache_dir=tmp_path / "cache", progress=False, report=False)
     r = res.rve[0]
-    np.testing.assert_allclose(r.tau_fric, 0.0) and np.testing.assert_allclose(r.eta_RVE[1] / r.eta_RVE[0], 1, 1e-6)
+    np.testing.assert_allclose(r.tau_fric, 0.0)
+    np.testing.assert_allclose(r.eta_RVE[1] / r.eta_RVE[0], 1, rtol=1e-6)  # a Newtonian melt: η_RVE ∝ rate⁰
     assert res.two_fibre["friction"].eta[0] > 0
 
 
