@@ -344,7 +344,7 @@ def macro() -> str:
                                                  for k, v in crit.items()) + "."]
         w = atp["window"]
         L += ["", "Least mean roller pressure for D_ic = 1 in one pass (6.35 mm tape; – where the Hertz footprint of "
-              "this roller runs out before full contact, p > πE*/8):", "",
+              "this roller runs out before full contact: a/R > 0.5, p̄ > πE*/16 = 785 kPa for E* = 4 MPa):", "",
               "| speed (m/s) | " + " | ".join(w) + " |", "|---|" + "---|" * len(w)]
         names = list(w)
         for i, U in enumerate(w[names[0]]["speeds_m_per_s"]):
