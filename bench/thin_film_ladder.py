@@ -102,10 +102,10 @@ for _ in range(reps):
     pass_at(table, tape, 180e3, 0.1, surface=surf, curve=curve)
 t_pass = (time.perf_counter() - t0) / reps
 t0 = time.perf_counter()
-win = process_window(table, tape, np.logspace(-2, 0, 10), np.logspace(5, 6.1, 10), surface=surf, find_required=True)
+win = process_window(table, tape, np.logspace(-2, 0, 10), np.logspace(5, np.log10(7.5e5), 10), surface=surf, find_required=True)
 t_win = time.perf_counter() - t0
 t0 = time.perf_counter()
-process_window(table, tape, np.logspace(-2, 0, 10), np.logspace(5, 6.1, 10), surface=surf)
+process_window(table, tape, np.logspace(-2, 0, 10), np.logspace(5, np.log10(7.5e5), 10), surface=surf)
 t_win_plain = time.perf_counter() - t0
 print(f"(c) one pass (squeeze + contact, 40 steps): {t_pass * 1e3:.1f} ms; 10 x 10 window {t_win_plain:.2f} s, "
       f"with the pressure for full contact at 10 speeds {t_win:.2f} s")

@@ -93,7 +93,7 @@ for lname, law in laws.items():  # the highest speed at which one pass still bri
     print(f"\n{lname}: D_ic reaches 1 in one pass at {args.pressure / 1e3:g} kPa up to "
           + ("no speed" if U is None else f"{U:.4g} m/s"))
 n = 4 if args.quick else 10
-speeds, pressures = np.logspace(-2, 0, n), np.logspace(5, 6.1, n)
+speeds, pressures = np.logspace(-2, 0, n), np.logspace(5, np.log10(7.5e5), n)
 wins = {}
 for lname, law in laws.items():
     wins[lname] = process_window(law, tape, speeds, pressures, surface=surface, find_required=True)

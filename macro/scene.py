@@ -34,7 +34,7 @@ optional, and a stage whose section is absent is not run (nor imported)::
     pressure = 180e3        # Pa, the single pass
     speed = 0.1             # m/s, the single pass
     speeds = {from = 0.01, to = 1.0, n = 10}
-    pressures = {from = 1e5, to = 1.26e6, n = 10}
+    pressures = {from = 1e5, to = 7.5e5, n = 10}
     newtonian = true        # compare with a Newtonian law (the table at newtonian_rate)
     [process.roller]
     radius = 0.03
@@ -119,7 +119,7 @@ SCHEMA: dict = {
         "pressure": ("float+", 180e3, None),
         "speed": ("float+", 0.1, None),
         "speeds": ("range", {"from": 0.01, "to": 1.0, "n": 10}, None),
-        "pressures": ("range", {"from": 1e5, "to": 1.26e6, "n": 10}, None),
+        "pressures": ("range", {"from": 1e5, "to": 7.5e5, "n": 10}, None),
         "n_steps": ("int1", 40, None),
         "newtonian": ("bool", True, None),
         "newtonian_rate": ("float+", 100.0, None),
