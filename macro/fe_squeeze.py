@@ -104,6 +104,14 @@ def _check_refinement(r) -> int:
     return int(r)
 
 
+def _check_solver(rtol, max_iter, n_samples=2):
+    if not (isinstance(max_iter, (int, np.integer)) and max_iter >= 1):
+        raise LawError(f"max_iter must be an integer ≥ 1, got {max_iter!r}")
+    _pos("rtol", rtol)
+    if not (isinstance(n_samples, (int, np.integer)) and n_samples >= 2):
+        raise LawError(f"n_samples must be an integer ≥ 2, got {n_samples!r}")
+
+
 def _check_mesh_size(mesh_size) -> float:
     ms = _pos("mesh_size (element size in units of the thickness h)", mesh_size)
     if ms > 0.5:
@@ -286,11 +294,19 @@ class _QuarterProblem:
             return
         self.gd.interpolate(self.gd_expr)
         g = np.sqrt(self.gd.x.array ** 2 + floor_hat ** 2) * rate_scale
-        tau = law.tau(g)
-        eta = tau / g
-        dtau = np.maximum(law.dtau(g), 1e-8 * eta)  # a flat stretch of τ(γ̇) keeps a tangent
-        if not (np.all(np.isfinite(eta)) and np.all(np.isfinite(dtau))):
-            raise FEConvergenceError("the law gave a non-finite viscosity at the quadrature points")
+        problem = None
+        try:
+            tau = law.tau(g)
+            eta = tau / g
+            dtau = np.maximum(law.dtau(g), 1e-8 * eta)  # a flat stretch of τ(γ̇) keeps a tangent
+            if not (np.all(np.isfinite(eta)) and np.all(np.isfinite(dtau))):
+                problem = "the law gave a non-finite viscosity at the quadrature points"
+        except LawError as e:  # e.g. a table law asked beyond its rates
+            problem = f"the law refused the local shear rates ({e})"
+        # decided together: a rank that raised alone would leave the others in a collective
+        problems = self.comm.allgather(problem)
+        if any(problems):
+            raise FEConvergenceError(next(p for p in problems if p))
         self.eta.x.array[:] = eta / eta_ref
         self.c.x.array[:] = (dtau - eta) / g ** 2 * rate_scale ** 2 / eta_ref
 
@@ -401,6 +417,12 @@ def _mpi_max():
     return MPI.MAX
 
 
+def _mpi_min():
+    from micro._dolfinx import MPI
+
+    return MPI.MIN
+
+
 def _mesh_quarter(comm, free: np.ndarray, htop: float, lc: float, ls: float):
     """gmsh (rank 0) triangulation of the quarter polygon, element size ``lc``
     (scaled) graded to ``ls`` at the free-surface points (a mesh node at each),
@@ -409,7 +431,7 @@ def _mesh_quarter(comm, free: np.ndarray, htop: float, lc: float, ls: float):
 
     from micro._dolfinx import dolfinx
 
-    n_tri = 0
+    n_tri, err = 0, None
     if comm.rank == 0:
         init_here = not gmsh.isInitialized()
         if init_here:
@@ -451,18 +473,28 @@ def _mesh_quarter(comm, free: np.ndarray, htop: float, lc: float, ls: float):
             gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
             gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
             gmsh.option.setNumber("Mesh.Algorithm", 6)
-            gmsh.model.mesh.generate(2)
-            _, tags, _ = gmsh.model.mesh.getElements(2)
-            n_tri = int(sum(len(t) for t in tags))
-            if n_tri == 0:
-                raise FEConvergenceError("gmsh produced no triangles for the free-surface polygon")
-            data = dolfinx.io.gmsh.model_to_mesh(gmsh.model, comm, 0, gdim=2)
+            try:
+                gmsh.model.mesh.generate(2)
+                _, tags, _ = gmsh.model.mesh.getElements(2)
+                n_tri = int(sum(len(t) for t in tags))
+                if n_tri == 0:
+                    err = "gmsh produced no triangles for the free-surface polygon"
+            except Exception as e:  # noqa: BLE001 - told to every rank below
+                err = f"gmsh failed on the free-surface polygon: {e}"
+            # every rank learns whether rank 0 has a mesh, so none waits in the distribution
+            if comm.bcast(err, root=0) is None:
+                data = dolfinx.io.gmsh.model_to_mesh(gmsh.model, comm, 0, gdim=2)
         finally:
             gmsh.model.remove()
             if init_here:
                 gmsh.finalize()
     else:
-        data = dolfinx.io.gmsh.model_to_mesh(None, comm, 0, gdim=2)
+        err = comm.bcast(None, root=0)
+        if err is None:
+            data = dolfinx.io.gmsh.model_to_mesh(None, comm, 0, gdim=2)
+    if err is not None:
+        raise FEConvergenceError(f"{err} (free surface from ({free[0][0]:.4g}, {free[0][1]:.4g}) to "
+                                 f"({free[-1][0]:.4g}, {free[-1][1]:.4g}), wall at {htop:.4g}, scaled units)")
     return data.mesh, data.facet_tags, comm.bcast(n_tri, root=0)
 
 
@@ -500,11 +532,17 @@ def _newton(prob: _QuarterProblem, law, rate_scale, eta_ref, floor_hat, *, rtol,
     if not math.isfinite(r):
         raise FEConvergenceError(f"{case}: non-finite residual at the start of Newton")
     picard_left = 0  # secant (Picard) steps still to take after Newton stalled
-    picard_budget = 3 * max_iter
-    for k in range(1, max_iter + picard_budget + 1):
+    picard_budget = 3 * max_iter  # Picard steps allowed in all, beside max_iter Newton steps
+    k = newton_its = 0
+    while True:
         if r <= rtol * scale:
-            return k - 1
+            return k
+        if newton_its >= max_iter and picard_left == 0:
+            break
+        k += 1
         picard = picard_left > 0
+        if not picard:
+            newton_its += 1
         if picard:  # the secant viscosity alone: a descent direction for any monotone law
             prob.c.x.array[:] = 0.0
             prob.residual()
@@ -544,9 +582,8 @@ def _newton(prob: _QuarterProblem, law, rate_scale, eta_ref, floor_hat, *, rtol,
             elif picard_left == 0:
                 picard_budget = 0  # Picard did not get far enough either: the next stall is final
         log.debug("%s: %s %d |R|/|R0| = %.3e step %.3g", case, "Picard" if picard else "Newton", k, r / scale, alpha)
-    if r <= rtol * scale:
-        return k
-    raise FEConvergenceError(f"{case}: Newton did not converge in {k} iterations, residual "
+    raise FEConvergenceError(f"{case}: Newton did not converge in {newton_its} Newton (+ {k - newton_its} Picard) "
+                             f"iterations, residual "
                              f"{r / scale:.3e} (relative)")
 
 
@@ -579,7 +616,9 @@ def _solve(prob: _QuarterProblem, law_exact, law_solve, m, *, V, L, W_ref, h, rt
             # continuation in m from a weak regularisation (m γ̇_ref = 1) up to m
             log.info("%s: Newton failed (%s); continuation in m", case, first)
             m0 = 1.0 / gd_ref
-            ms = np.geomspace(min(m0, m), m, max(2, int(math.ceil(math.log10(max(m / m0, 10.0)) * 2)) + 1))
+            if m0 >= m:  # m is already weak (m γ̇_ref ≤ 1): there is nothing to continue from
+                raise
+            ms = np.geomspace(m0, m, max(2, int(math.ceil(math.log10(max(m / m0, 10.0)) * 2)) + 1))
             its = 0
             for j, mj in enumerate(ms):
                 lj = law_exact.regularised(float(mj))
@@ -588,7 +627,7 @@ def _solve(prob: _QuarterProblem, law_exact, law_solve, m, *, V, L, W_ref, h, rt
                                    case=f"{case} (continuation m = {mj:.3g} s)", start_newtonian=(j == 0))
                 except FEConvergenceError as e:
                     raise FEConvergenceError(f"{case}: did not converge, even with continuation in m: {e}") from e
-    if not np.all(np.isfinite(prob.w.x.array)):
+    if not prob.comm.allreduce(bool(np.all(np.isfinite(prob.w.x.array))), op=_mpi_min()):
         raise FEConvergenceError(f"{case}: non-finite solution")
     if _is_newtonian(law_solve):
         prob.gd.interpolate(prob.gd_expr)
@@ -789,7 +828,9 @@ def fe_squeeze(law: ShearLaw, h: float, W: float, V: float, *, mesh_size: float 
         surface_refinement: the free-surface points (mesh nodes) are spaced
             mesh_size × h / surface_refinement, the mesh graded to that size there.
         m: Papanastasiou parameter (s), required for a law with a yield stress.
-        rtol: Newton tolerance on the residual norm relative to its first value.
+        rtol: Newton tolerance on the residual norm, relative to the residual of the lifted
+            wall data with the reference viscosity (the load scale); max_iter: Newton
+            iterations (Picard steps taken where Newton stalls have their own budget).
         n_samples: points of the wall and mid-plane pressure profiles.
         out_dir: if given, the fields as ``fe_squeeze_0000.xdmf`` there.
 
@@ -804,6 +845,7 @@ def fe_squeeze(law: ShearLaw, h: float, W: float, V: float, *, mesh_size: float 
     t0 = time.perf_counter()
     h, W, V = _pos("the thickness h", h), _pos("the half-width W", W), _pos("the closing speed V", V)
     ms = _check_mesh_size(mesh_size)
+    _check_solver(rtol, max_iter, n_samples)
     law_solve, m = _solve_law(law, m)
     comm = _comm(comm)
     L = h
@@ -946,8 +988,8 @@ class _Stepper:
     def advance(self, free, u0, u1, dt, htop_new):
         """Corrector: trapezoid of the two velocities, wall at htop_new, spacing kept."""
         P = free + 0.5 * dt * (u0 + u1) / self.L
-        P = _clip_to_wall(P, htop_new)
         target = self.ls(htop_new)
+        P = _clip_to_wall(P, htop_new)
         if not _spacing_ok(P, target):
             P = _resample(P, target)
         return P
@@ -1019,6 +1061,7 @@ def fe_squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps
     t0 = time.perf_counter()
     W0 = _pos("W0", W0)
     t_end, n_steps, ms = _check_history_args(t_end, n_steps, mesh_size, save_every)
+    _check_solver(rtol, max_iter)
     max_thinning = _check_thinning(max_thinning)
     comm = _comm(comm)
     ts = np.linspace(0.0, t_end, n_steps + 1)
@@ -1080,7 +1123,7 @@ def fe_squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps
         if i == n_steps:
             break
         ta, V0 = t, Vs[i]
-        while True:  # sub-steps: each changes h by at most max_thinning × h
+        while True:  # sub-steps: each changes h by at most max_thinning × h (at the start speed)
             tb = ts[i + 1]
             if V0 > 0 and max_thinning is not None:
                 tb = min(tb, ta + max_thinning * 2 * st.htop * st.L / V0)
@@ -1145,6 +1188,7 @@ def fe_squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: floa
     t0 = time.perf_counter()
     h0, W0 = _pos("h0", h0), _pos("W0", W0)
     t_end, n_steps, ms = _check_history_args(t_end, n_steps, mesh_size, save_every)
+    _check_solver(rtol, max_iter)
     load_rtol = _pos("load_rtol", load_rtol)
     max_thinning = _check_thinning(max_thinning)
     comm = _comm(comm)
@@ -1212,6 +1256,7 @@ def fe_squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: floa
                     flo = F_of(math.log(v_floor))
                     lo = math.log(v_floor)
                     if flo > 0:
+                        prob.destroy()  # below flow: no solve is returned, so its problem goes now
                         return 0.0, None
                     break
                 flo = F_of(lo)
@@ -1220,7 +1265,9 @@ def fe_squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: floa
             elif fhi == 0:
                 lv = hi
             else:
-                lv = brentq(F_of, lo, hi, xtol=1e-14, rtol=load_rtol, maxiter=100)
+                # stop when the log-load has its tolerance: |Δ ln V| ≤ ln(1 + load_rtol) bounds the
+                # load error for loads no steeper than F ∝ V (shear-thinning and yield laws are flatter)
+                lv = brentq(F_of, lo, hi, xtol=math.log1p(load_rtol), rtol=4 * np.finfo(float).eps, maxiter=100)
             V = math.exp(lv)
             sol = st.solve(prob, V, case, warm=True)
             if abs(sol.F / F_target - 1.0) > 10 * load_rtol + 1e-9:
@@ -1259,20 +1306,31 @@ def fe_squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: floa
                 tb = min(tb, ta + max_thinning * 2 * st.htop * st.L / V0)
                 if ts[i + 1] - tb < 1e-9 * (ts[i + 1] - ts[i]):
                     tb = ts[i + 1]
-            dt = tb - ta
-            final = tb == ts[i + 1]
-            htop_p = st.htop - 0.5 * dt * V0 / st.L
-            if htop_p <= 0.05 * st.htop:
-                raise FEConvergenceError(f"FE squeeze under load ({name}): the gap nearly closes within the step "
-                                         f"from t = {ta:g} s; use more steps or a smaller max_thinning")
-            Ppred, Pmesh = st.predict(st.free, u0, dt, htop_p)
-            V1, sol1, u1 = start(Pmesh, htop_p, tb, "predictor")
+            floor = 1e-6 * (ts[i + 1] - ts[i])
+            while True:  # the predictor's end speed decides: shorten the sub-step until it thins enough
+                dt = tb - ta
+                final = tb == ts[i + 1]
+                htop_p = st.htop - 0.5 * dt * V0 / st.L
+                if htop_p <= 0.05 * st.htop:
+                    raise FEConvergenceError(f"FE squeeze under load ({name}): the gap nearly closes within the "
+                                             f"step from t = {ta:g} s; use more steps or a smaller max_thinning")
+                Ppred, Pmesh = st.predict(st.free, u0, dt, htop_p)
+                V1, sol1, u1 = start(Pmesh, htop_p, tb, "predictor")
+                thinning = 0.25 * dt * (V0 + V1) / st.L  # of the half-gap
+                if max_thinning is None or thinning <= max_thinning * st.htop or dt <= floor:
+                    break
+                if sol1 is not None:
+                    sol1.problem.destroy()
+                tb = ta + 0.5 * dt
             if sol1 is not None:
                 u1 = st.surface_velocity(sol1, Ppred, htop_p, V1)
                 sol1.problem.destroy()
             else:  # at rest at the end of the sub-step: the points' end velocity is zero
                 u1 = np.zeros_like(Ppred)
             htop_new = st.htop - 0.25 * dt * (V0 + V1) / st.L
+            if htop_new <= 0:
+                raise FEConvergenceError(f"FE squeeze under load ({name}): the gap closes within the step from "
+                                         f"t = {ta:g} s (the load squeezes the tape out); use more steps")
             st.free = st.advance(st.free, u0, u1, dt, htop_new)
             st.htop = htop_new
             st.substeps += 1

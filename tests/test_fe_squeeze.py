@@ -193,3 +193,23 @@ def test_fe_pass_example_runs_to_the_nip(tmp_path):
     h = FESqueezeHistory.load(out / "fe_pass.h5")
     assert h.V[-1] == 0.0 and np.all(np.isfinite(h.F)) and h.F.max() > 0
     assert abs(h.area_drift).max() < 5e-3
+
+
+def test_load_ramp_from_rest_is_sub_stepped_and_max_iter_is_honoured():
+    """A load rising from zero in one output step: the predictor's end speed sets the
+    sub-steps (it was one 48 % sub-step with a 13 % area loss); Newton stops at max_iter;
+    a polygon gmsh cannot mesh is an error naming the polygon."""
+    from macro.fe_squeeze import FEConvergenceError, _mesh_quarter, fe_squeeze, fe_squeeze_under_load
+    from macro.laws import LawError, Newtonian, PowerLaw
+    from micro._dolfinx import MPI
+
+    r = fe_squeeze_under_load(Newtonian(1000.0), H, 4 * H, lambda t: 51.0 * t, 1.0, n_steps=1, mesh_size=0.5,
+                              progress=False)
+    assert r.provenance["substeps"] > 5 and abs(r.area_drift).max() < 0.01
+    with pytest.raises(FEConvergenceError, match=r"did not converge in 3 Newton"):
+        fe_squeeze(PowerLaw(1e3, 0.3), H, 4 * H, 1e-3, mesh_size=0.5, max_iter=3, rtol=1e-14)
+    with pytest.raises(LawError, match="max_iter"):
+        fe_squeeze(PowerLaw(1e3, 0.3), H, 4 * H, 1e-3, mesh_size=0.5, max_iter=0)
+    crossing = np.array([[1.0, 0.0], [-0.5, 0.2], [1.0, 0.5]])  # through the symmetry axis
+    with pytest.raises(FEConvergenceError, match="free surface from"):
+        _mesh_quarter(MPI.COMM_WORLD, crossing, 0.5, 0.2, 0.05)
