@@ -696,7 +696,8 @@ class FESqueezeHistory:
         gamma_dot_max (1/s), yielded_fraction, area_drift (A/A₀ − 1), flowing (V > 0).
         free_surface: the free-surface points (m) at each row, from the mid-plane to the
             contact point (list of (n_i, 2) arrays, the quarter).
-        status: 'ok', or what stopped the run early (rows after it are absent).
+        status: 'ok' (a run that cannot go on raises FEConvergenceError naming the case and
+            time; no partial history is returned).
         m (s) or None, mesh_size (element size / h), n_steps, provenance.
     """
 
