@@ -999,6 +999,13 @@ class _Stepper:
         P = free + dt * u0 / self.L
         return P, _clip_to_wall(P, htop_new)
 
+    def finish(self, n_steps, t0, h5_path):
+        """The history of a completed run, saved to ``h5_path`` (rank 0) if given."""
+        hist = self.history("ok", n_steps, t0)
+        if h5_path is not None and self.comm.rank == 0:
+            hist.save(h5_path)
+        return hist
+
     def history(self, status, n_steps, t0):
         r = self.rows
         prov = _provenance(self.comm, self.law, self.m, self.ms, n_steps=n_steps, substeps=self.substeps,
@@ -1065,23 +1072,9 @@ def fe_squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps
     _check_solver(rtol, max_iter)
     max_thinning = _check_thinning(max_thinning)
     comm = _comm(comm)
-    ts = np.linspace(0.0, t_end, n_steps + 1)
-    hs = np.array([float(gap(t)) for t in ts])
-    if not np.all(np.isfinite(hs)) or np.any(hs <= 0):
-        i = int(np.argmax(~np.isfinite(hs) | (hs <= 0)))
-        raise LawError(f"the gap must be positive and finite, got {hs[i]!r} m at t = {ts[i]:g} s")
-    if gap_rate is not None:
-        dh = np.array([float(gap_rate(t)) for t in ts])
-    else:
-        eps = 1e-6 * t_end
-        dh = np.array([(float(gap(min(t + eps, t_end))) - float(gap(max(t - eps, 0.0))))
-                       / (min(t + eps, t_end) - max(t - eps, 0.0)) for t in ts])
-    Vs = -dh
-    tol = 1e-12 * max(np.abs(Vs).max(), 1e-300)
-    if np.any(Vs < -tol) or np.any(np.diff(hs) > 1e-12 * hs[0]):
-        i = int(np.argmax(Vs < -tol)) if np.any(Vs < -tol) else int(np.argmax(np.diff(hs) > 0)) + 1
-        raise LawError(f"the gap opens at t = {ts[i]:g} s: the walls cannot pull the tape (dh/dt must be ≤ 0)")
-    Vs = np.maximum(Vs, 0.0)
+    from .thin_film import gap_history
+
+    ts, hs, Vs = gap_history(gap, t_end, n_steps, gap_rate)
     st = _Stepper(law, m, hs[0], W0, ms, _check_refinement(surface_refinement), rtol, max_iter, comm, out_dir,
                   save_every)
     st.htop = 0.5 * hs[0] / st.L
@@ -1150,11 +1143,7 @@ def fe_squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps
                 break
             if sol is not None:
                 sol.problem.destroy()
-    status = "ok"
-    hist = st.history(status, n_steps, t0)
-    if h5_path is not None and comm.rank == 0:
-        hist.save(h5_path)
-    return hist
+    return st.finish(n_steps, t0, h5_path)
 
 
 def fe_squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, *, n_steps: int = 20,
@@ -1341,8 +1330,4 @@ def fe_squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: floa
                 break
             if sol is not None:
                 sol.problem.destroy()
-    status = "ok"
-    hist = st.history(status, n_steps, t0)
-    if h5_path is not None and comm.rank == 0:
-        hist.save(h5_path)
-    return hist
+    return st.finish(n_steps, t0, h5_path)

@@ -248,6 +248,8 @@ def critical_speed(law: ShearLaw, surface, make_pass, *, lo: float = 1e-5, hi: f
     found by bisection in log U between ``lo`` and ``hi`` to ``rtol``. None if D_ic does
     not reach 1 even at ``lo`` (a yield stress or too low a pressure); ``hi`` if it
     reaches 1 even there."""
+    if not (0 < _pos("lo", lo) < _pos("hi", hi)):
+        raise LawError(f"the speed bracket needs 0 < lo < hi, got lo = {lo!r}, hi = {hi!r} m/s")
     curve = FlowCurve(law)
 
     def full(U):

@@ -206,6 +206,8 @@ def required_pressure(law: ShearLaw, tape: Tape, surface, speed: float, *, rolle
     if p_max is None:
         probe = CompliantRoller(pressure=1.0, **roller_kw)
         p_max = 1e8 if probe.contact_length is not None else probe.max_pressure
+    if not (math.isfinite(p_min) and math.isfinite(p_max) and 0 < p_min < p_max):
+        raise LawError(f"the pressure bracket needs 0 < p_min < p_max, got p_min = {p_min!r}, p_max = {p_max!r} Pa")
 
     def full(p):
         rp = roller_pass(_roller(p, roller_kw), tape, speed)

@@ -33,7 +33,7 @@ from .laws import LawError, ShearLaw
 
 __all__ = ["flow_rate", "pressure_gradient", "squeeze", "SqueezeState", "yield_load", "FlowCurve", "SqueezeHistory",
            "squeeze_under_load", "squeeze_under_pressure",
-           "squeeze_under_gap", "closing_speed", "march"]
+           "squeeze_under_gap", "gap_history", "closing_speed", "march"]
 
 _XG, _WG = np.polynomial.legendre.leggauss(48)
 
@@ -336,9 +336,8 @@ def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_st
         tt, t = float(ts[i - 1]), float(ts[i])
         t_prev = tt
         while tt < t - 1e-15 * span:
-            v0 = speed(h, tt)[0]
+            v0, F0 = speed(h, tt)
             dt = min(t - tt, max_change * h / v0) if v0 > 0 else t - tt
-            F0 = float(force(tt, A / h))
             while True:  # shorten the step until h and the load each change by at most max_change
                 h1 = h - dt * v0
                 v1, F1 = speed(max(h1, 1e-3 * h), tt + dt)
@@ -397,6 +396,30 @@ def squeeze_under_pressure(law: ShearLaw, h0: float, W0: float, pressure, t_end:
                  max_change=max_change)
 
 
+def gap_history(gap, t_end: float, n_steps: int, gap_rate=None):
+    """A prescribed gap history sampled at ``n_steps + 1`` instants of [0, t_end] (s):
+    (t, h (m), V = −dh/dt (m/s, ≥ 0)), V from ``gap_rate(t)`` if given, else a central
+    difference. Refused, with the instant named: a gap that is not positive and finite,
+    or that opens (the walls cannot pull the tape)."""
+    ts = np.linspace(0.0, t_end, n_steps + 1)
+    h = np.array([float(gap(t)) for t in ts])
+    if not np.all(np.isfinite(h)) or np.any(h <= 0):
+        i = int(np.argmax(~np.isfinite(h) | (h <= 0)))
+        raise LawError(f"the gap must be positive and finite, got {h[i]!r} m at t = {ts[i]:g} s")
+    if gap_rate is not None:
+        dhdt = np.array([float(gap_rate(t)) for t in ts])
+    else:
+        eps = 1e-6 * t_end
+        dhdt = np.array([(float(gap(min(t + eps, t_end))) - float(gap(max(t - eps, 0.0))))
+                         / (min(t + eps, t_end) - max(t - eps, 0.0)) for t in ts])
+    V = -dhdt
+    tol = 1e-12 * max(np.abs(V).max(), 1e-300)
+    if np.any(V < -tol) or np.any(np.diff(h) > 1e-12 * h[0]):
+        i = int(np.argmax(V < -tol)) if np.any(V < -tol) else int(np.argmax(np.diff(h) > 1e-12 * h[0])) + 1
+        raise LawError(f"the gap opens at t = {ts[i]:g} s (dh/dt = {dhdt[i]:g} m/s): the walls cannot pull the tape")
+    return ts, h, np.maximum(V, 0.0)
+
+
 def squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps: int = 200, gap_rate=None,
                       curve: FlowCurve | None = None) -> SqueezeHistory:
     """The strip under a prescribed gap history ``gap(t)`` (m, positive, non-increasing:
@@ -407,20 +430,7 @@ def squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps: i
     t_end = float(_check_positive("t_end", t_end))
     n_steps = _check_steps(n_steps)
     curve = curve or FlowCurve(law)
-    ts = np.linspace(0.0, t_end, n_steps + 1)
-    h = np.array([float(gap(t)) for t in ts])
-    _check_positive("the gap history h(t)", h)
-    if gap_rate is not None:
-        dhdt = np.array([float(gap_rate(t)) for t in ts])
-    else:
-        eps = 1e-6 * t_end
-        dhdt = np.array([(float(gap(min(t + eps, t_end))) - float(gap(max(t - eps, 0.0))))
-                         / (min(t + eps, t_end) - max(t - eps, 0.0)) for t in ts])
-    V = -dhdt
-    if np.any(V < -1e-12 * np.abs(V).max() - 1e-300):
-        i = int(np.argmax(V < 0))
-        raise LawError(f"the gap opens at t = {ts[i]:g} s (dh/dt = {dhdt[i]:g} m/s): the walls cannot pull the tape")
-    V = np.maximum(V, 0.0)
+    ts, h, V = gap_history(gap, t_end, n_steps, gap_rate)
     A = W0 * h[0]
     W = A / h
     F = np.array([curve.load(hh, ww, vv) if vv > 0 else float(yield_load(law, hh, ww)) if law.tau_y > 0 else 0.0

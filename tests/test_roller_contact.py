@@ -171,6 +171,10 @@ def test_surface_inputs_are_checked():
         RectangularSurface(a0=-1e-6, b0=1e-5, w0=1e-5)
     with pytest.raises(LawError, match="contact pressure"):
         intimate_contact(Newtonian(1e3), SURF, lambda t: -1.0, 1.0)
+    with pytest.raises(LawError, match="speed bracket"):
+        critical_speed(Newtonian(1e3), SURF, lambda U: roller_pass(CompliantRoller(), Tape(), U), lo=1.0, hi=0.1)
+    with pytest.raises(LawError, match="pressure bracket"):
+        required_pressure(Newtonian(1e3), Tape(), SURF, 0.1, p_min=1e6, p_max=1e5)
 
 
 # --- the process window ---------------------------------------------------------------------
