@@ -53,6 +53,43 @@ def _collapse_map(sub):
     return V, m.astype(np.int64)
 
 
+class _LiftVectors:
+    """The rigid lifts E_kd as PETSc Vecs, each made on first use from its sparse form
+    (a read-only mapping (k, d) → Vec)."""
+
+    def __init__(self, W, lifts):
+        self._W, self._lifts, self._vecs = W, lifts, {}
+
+    def __contains__(self, key):
+        return key in self._lifts
+
+    def __iter__(self):
+        return iter(self._lifts)
+
+    def __len__(self):
+        return len(self._lifts)
+
+    def keys(self):
+        return self._lifts.keys()
+
+    def __getitem__(self, key):
+        v = self._vecs.get(key)
+        if v is None:
+            idx, vals = self._lifts[key]
+            v = dolfinx.fem.petsc.create_vector(self._W)
+            with v.localForm() as lf:
+                lf.set(0.0)
+            v.array[idx] = vals
+            v.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+            self._vecs[key] = v
+        return v
+
+    def destroy(self):
+        for v in self._vecs.values():
+            v.destroy()
+        self._vecs.clear()
+
+
 class ConstraintMap:
     """The prolongation of a periodic cell with rigid fibres.
 
@@ -65,7 +102,9 @@ class ConstraintMap:
 
     Attributes:
         P: PETSc Mat, full dofs × reduced melt dofs.
-        E: dict (k, d) → PETSc Vec, the rigid lift of fibre k in direction d.
+        E: mapping (k, d) → PETSc Vec, the rigid lift of fibre k in direction d
+            (made on first use).
+        lifts: dict (k, d) → (owned indices, values), the same lifts, sparse.
         x_D: PETSc Vec of prescribed values.
         n_fibres: number of fibres.
     """
@@ -225,18 +264,16 @@ class ConstraintMap:
         self.P = PETSc.Mat().createAIJ(size=((n_owned, N), (n_free, self.n_reduced)), csr=(indptr, cols, vals), comm=comm)
         self.P.assemble()
 
-        # rigid lifts
-        self.E = {}
+        # rigid lifts, kept sparse (owned indices, values): a full vector each would be
+        # 3 n_fibres full-size vectors (1.2 GB for the RVE at the paper's resolution);
+        # ``E`` makes a PETSc Vec of one only when it is asked for
+        lifts = {}
         for k in range(nf):
             for d in (0, 1):
-                v = dolfinx.fem.petsc.create_vector(W)
                 sel = (tgt_kind[:n_owned] == _FIBRE) & (tgt_fib[:n_owned] == k) & (comp[:n_owned] == d)
-                with v.localForm() as lf:
-                    lf.set(0.0)
-                v.array[sel] = 1.0
-                v.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-                self.E[(k, d)] = v
-                n_dofs = comm.allreduce(int(sel.sum()), op=MPI.SUM)
+                idx = np.nonzero(sel)[0]
+                lifts[(k, d)] = (idx, np.ones(idx.size))
+                n_dofs = comm.allreduce(int(idx.size), op=MPI.SUM)
                 if n_dofs == 0:
                     raise RuntimeError(f"fibre {k} has no velocity dofs on its surface")
             # rotation about the centre of the image each surface dof belongs to
@@ -252,14 +289,10 @@ class ConstraintMap:
                 take = err < best
                 best[take], cen[take] = err[take], cxy
             rel = p - cen
-            v = dolfinx.fem.petsc.create_vector(W)
-            with v.localForm() as lf:
-                lf.set(0.0)
             ux = comp[idx] == 0
-            v.array[idx[ux]] = -rel[ux, 1]
-            v.array[idx[~ux]] = rel[~ux, 0]
-            v.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-            self.E[(k, 2)] = v
+            lifts[(k, 2)] = (idx, np.where(ux, -rel[:, 1], rel[:, 0]))
+        self.lifts = lifts
+        self.E = _LiftVectors(W, lifts)
         # macroscopic-gradient lifts (the control nodes): the jump across periodic sides
         shift = coords - canon
         self.J = {}
@@ -284,33 +317,47 @@ class ConstraintMap:
     def create_reduced_vector(self) -> PETSc.Vec:
         return self.P.createVecRight()
 
+    def columns_matrix(self, columns) -> PETSc.Mat:
+        """Full-space vectors as the columns of one sparse matrix (full × n_col, all
+        columns owned by rank 0). ``columns[j]`` is a list of (Vec, weight): column j is
+        their weighted sum; a "Vec" may also be given sparse, as (owned indices, values)
+        (:attr:`lifts`). The lifts are sparse (fibre surfaces, periodic sides), so
+        products with them cost what their nonzeros cost."""
+        from scipy import sparse
+
+        n_owned = self._n_owned
+        rows, cols, vals = [], [], []
+        for j, members in enumerate(columns):
+            for vec, w in members:
+                if isinstance(vec, tuple):  # sparse: (owned indices, values)
+                    nz, a = vec
+                else:
+                    a = vec.array_r[:n_owned]
+                    nz = np.nonzero(a)[0]
+                    a = a[nz]
+                rows.append(nz)
+                cols.append(np.full(nz.size, j))
+                vals.append(w * a)
+        cat = (lambda parts, dt: np.concatenate(parts).astype(dt) if parts else np.zeros(0, dtype=dt))
+        nc = len(columns)
+        S = sparse.csr_matrix((cat(vals, float), (cat(rows, np.int64), cat(cols, np.int64))), shape=(n_owned, nc))
+        S.sum_duplicates()
+        S.sort_indices()
+        N = self.P.getSize()[0]
+        M = PETSc.Mat().createAIJ(size=((n_owned, N), (nc if self.comm.rank == 0 else 0, nc)),
+                                  csr=(S.indptr.astype(PETSc.IntType), S.indices.astype(PETSc.IntType),
+                                       S.data.astype(PETSc.ScalarType)), comm=self.comm)
+        M.assemble()
+        return M
+
     def _lift_matrix(self) -> PETSc.Mat:
         """The lifts E_kd as the columns of one sparse matrix (full × 3 n_fibres, column
         3k + d, all columns owned by rank 0), so that every fibre force is one product."""
         if getattr(self, "_Emat", None) is None:
-            n_owned = self._n_owned
-            rows, cols, vals = [], [], []
-            for (k, d), e in self.E.items():
-                a = e.array_r[:n_owned]
-                nz = np.nonzero(a)[0]
-                rows.append(nz)
-                cols.append(np.full(nz.size, 3 * k + d))
-                vals.append(a[nz])
-            rows = np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64)
-            cols = np.concatenate(cols) if cols else np.zeros(0, dtype=np.int64)
-            vals = np.concatenate(vals) if vals else np.zeros(0)
-            order = np.lexsort((cols, rows))
-            rows, cols, vals = rows[order], cols[order], vals[order]
-            indptr = np.zeros(n_owned + 1, dtype=PETSc.IntType)
-            np.add.at(indptr, rows + 1, 1)
-            indptr = np.cumsum(indptr).astype(PETSc.IntType)
-            nc = 3 * self.n_fibres
-            n_loc_cols = nc if self.comm.rank == 0 else 0
-            N = self.P.getSize()[0]
-            self._Emat = PETSc.Mat().createAIJ(size=((n_owned, N), (n_loc_cols, nc)),
-                                               csr=(indptr, cols.astype(PETSc.IntType), vals.astype(PETSc.ScalarType)),
-                                               comm=self.comm)
-            self._Emat.assemble()
+            cols = [[] for _ in range(3 * self.n_fibres)]
+            for (k, d), e in self.lifts.items():
+                cols[3 * k + d].append((e, 1.0))
+            self._Emat = self.columns_matrix(cols)
             self._Eout = self._Emat.createVecRight()
         return self._Emat
 
@@ -341,6 +388,7 @@ class ConstraintMap:
             self._Emat.destroy()
             self._Eout.destroy()
         self.P.destroy()
-        for e in list(self.E.values()) + list(self.J.values()):
+        self.E.destroy()
+        for e in self.J.values():
             e.destroy()
         self.x_D.destroy()

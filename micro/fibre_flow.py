@@ -155,7 +155,26 @@ class FibreFlowSolver:
             A.PtAP(self.cmap.P, result=self._Ar)
         if self.forms.linear:
             self._Ar.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+        first = not getattr(self, "_ordered", False)
         self._ksp.setOperators(self._Ar)
+        if self.forms.linear and first:
+            self._set_ordering()
+
+    def _set_ordering(self) -> None:
+        """MUMPS ordering AMF, without the compressed-graph pre-processing, for the
+        symmetric (LDLᵀ) factorisation, unless the user's PETSc options say otherwise.
+        At the RVE's paper resolution the analysis with METIS (MUMPS' default) took
+        8.3 s of a 14.7 s factorisation, AMF 1.7 s of 9.3 s, for the same residual
+        (``bench/rve_factorisation.py`` measures both)."""
+        opts = PETSc.Options()
+        prefix = self._ksp.getOptionsPrefix() or ""
+        pc = self._ksp.getPC()
+        pc.setFactorSetUpSolverType()
+        F = pc.getFactorMatrix()
+        for k, v in ((7, 2), (12, 1)):
+            if not opts.hasName(f"{prefix}mat_mumps_icntl_{k}"):
+                F.setMumpsIcntl(k, v)
+        self._ordered = True
 
     def _solve_reduced(self, case: str) -> None:
         self._ksp.solve(self._r, self._dxm)
@@ -178,9 +197,9 @@ class FibreFlowSolver:
                 raise ValueError(f"a macroscopic gradient component G[{a},{b}] needs a cell periodic in "
                                  f"{'xy'[b]}")
         dU = U - self.U
-        for (k, d), e in self.cmap.E.items():
+        for (k, d) in self.cmap.E.keys():
             if dU[k, d] != 0.0:
-                self.x.axpy(dU[k, d], e)
+                self.x.axpy(dU[k, d], self.cmap.E[(k, d)])
         dG = G - self.G
         for (a, b), j in self.cmap.J.items():
             if dG[a, b] != 0.0:
@@ -330,32 +349,14 @@ class FibreFlowSolver:
         self.solve(base, case="resistance: base state")
         return R, g0
 
-    def _lift(self, spec) -> PETSc.Vec:
-        """Full-space lift of one basis column: a fibre unknown (k, d), a rigid group
-        [(k, d), ...] moving together, or ("G", a, b), a unit macroscopic gradient."""
-        v = self._full.duplicate()
-        with v.localForm() as lf:
-            lf.set(0.0)
-        if isinstance(spec, tuple) and len(spec) == 3 and spec[0] == "G":
-            a, b = int(spec[1]), int(spec[2])
-            if (a, b) not in self.cmap.J:
-                raise ValueError(f"a macroscopic gradient component G[{a},{b}] needs a cell periodic in {'xy'[b]}")
-            v.axpy(1.0, self.cmap.J[(a, b)])
-            return v
-        grp = [tuple(spec)] if np.ndim(spec) == 1 and len(spec) == 2 and np.isscalar(spec[0]) else \
-            [tuple(m) for m in spec]
-        self._check_unknowns(grp, "linear basis")
-        for k, d in grp:
-            v.axpy(1.0, self.cmap.E[(int(k), int(d))])
-        return v
-
-    def linear_basis(self, columns, *, pressure: bool = True, block: int = 16) -> LinearBasis:
+    def linear_basis(self, columns, *, pressure: bool = True, block: int = 32) -> LinearBasis:
         """The melt's response to each column moving at unit rate with everything else at
         rest: a fibre unknown (k, d) at 1 µm/s (d = 2: 1 rad/s), a rigid group of them
         (a list), or ("G", a, b), a unit macroscopic velocity gradient (1/s).
 
         One factorisation and one multiple-right-hand-side solve (MUMPS solves all the
-        columns together), then a few matrix-vector products per column. Needs a linear
+        columns together); the right-hand sides, forces and pressures are sparse
+        products with the whole block of columns. Needs a linear
         law at the current time step (Newtonian, or Maxwell relaxed or at a fixed step)
         and no stress history: the state is reset first. ``block`` columns are solved
         together (memory: two dense blocks of reduced-vector size).
@@ -377,40 +378,57 @@ class FibreFlowSolver:
             self._ksp.setUp()
             self._key = key
         stamps.append(("factorise", time.perf_counter()))
-        A, P = self._A, self.cmap.P
-        # the pressure drag E_kᵀ(A x_p): x_p is x with its velocity zeroed, so A x_p holds
-        # the pressure block −∫ p div v of the residual (Taylor–Hood Stokes has no
-        # pressure-pressure block), the skin-friction drag the rest
-        mask = self._pressure_mask()
-        n_loc, n_red = P.getLocalSize()[1], P.getSize()[1]
+        A, P, cmap = self._A, self.cmap.P, self.cmap
         nf = self.n_fibres
-        force = np.empty((n_col, nf, 3))
-        fp = np.empty((n_col, nf, 3))
-        macro = np.full((n_col, 2, 2), np.nan)
+        cell = cmap.cell
+        sc = self.force_scale
+        n_loc, n_red = P.getLocalSize()[1], P.getSize()[1]
+        # Every output is a sparse operator applied to the solutions x = P X + L:
+        #  - the lifts L (full × n_col) are sparse (fibre surfaces, periodic sides), so the
+        #    right-hand sides −Pᵀ A L are one sparse product;
+        #  - the forces are Gᵀ A x with G = [E_kd | J_ab] (fibre lifts, then the control
+        #    nodes' lifts), so Gᵀ A P (a few hundred sparse rows) applied to a dense
+        #    block of solutions gives them all at once;
+        #  - the pressure drag is Gᵀ A x_p, x_p being x with its velocity zeroed: A x_p
+        #    holds the pressure block −∫ p div v of the residual (Taylor–Hood Stokes has
+        #    no pressure-pressure block), the skin-friction drag the rest.
+        Jkeys = sorted(cmap.J)
+        L = cmap.columns_matrix([self._lift_members(c) for c in columns])
+        G = cmap.columns_matrix([[(cmap.lifts[(k, d)], 1.0)] if (k, d) in cmap.lifts else [] for k in range(nf)
+                                 for d in range(3)] + [[(cmap.J[ab], 1.0)] for ab in Jkeys])
+        GtA = G.transposeMatMult(A)
+        GtA_p = GtA.copy()
+        GtA_p.diagonalScale(None, self._pressure_mask())
+        ops = [GtA.matMult(P), GtA_p.matMult(P)]  # (n_G × n_red) on the full solution's melt part
+        offs = [self._dense(GtA.matMult(L)), self._dense(GtA_p.matMult(L))]  # (n_G × n_col): the lifts' part
+        AL = A.matMult(L)
+        Bs = P.transposeMatMult(AL)  # n_red × n_col, sparse
+        bi, bj, bv = Bs.getValuesCSR()
+        for obj in (G, GtA, GtA_p, AL):
+            obj.destroy()
+        n_G = 3 * nf + len(Jkeys)
+        R = [np.empty((n_G, n_col)), np.empty((n_G, n_col))]
         Vp, pmap = self._pressure_dofs()
         press = np.empty((n_col, pmap.size)) if pressure else np.empty((n_col, 0))
-        cell = self.cmap.cell
-        sc = self.force_scale
-        y = self._full.duplicate()
-        x = self._full.duplicate()
-        xp = self._full.duplicate()
-        t_rhs = t_solve = t_post = 0.0
+        n_own_full = P.getLocalSize()[0]
+        if pressure and pmap.size and pmap.max() >= n_own_full:
+            raise RuntimeError("linear basis: an owned pressure dof maps to a ghost of the mixed space")
+        t_rhs = time.perf_counter() - stamps[-1][1]
+        t_solve = t_post = 0.0
         # the columns in blocks: the dense right-hand sides and solutions of a block, not
         # of all columns, are held at once (memory), and MUMPS solves each block together
         for j0 in range(0, n_col, block):
-            cols_b = list(range(j0, min(n_col, j0 + block)))
+            j1 = min(n_col, j0 + block)
             ta = time.perf_counter()
-            lifts = [self._lift(columns[j]) for j in cols_b]
-            B = PETSc.Mat().createDense(((n_loc, n_red), (None, len(cols_b))), comm=comm)
+            B = PETSc.Mat().createDense(((n_loc, n_red), (None, j1 - j0)), comm=comm)
             B.setUp()
-            X = PETSc.Mat().createDense(((n_loc, n_red), (None, len(cols_b))), comm=comm)
+            X = PETSc.Mat().createDense(((n_loc, n_red), (None, j1 - j0)), comm=comm)
             X.setUp()
-            for jj, L in enumerate(lifts):
-                A.mult(L, y)
-                col = B.getDenseColumnVec(jj, mode="w")
-                P.multTranspose(y, col)
-                col.scale(-1.0)
-                B.restoreDenseColumnVec(jj, mode="w")
+            Bd = B.getDenseArray()
+            Bd[...] = 0.0
+            rows = np.repeat(np.arange(n_loc), np.diff(bi))
+            sel = (bj >= j0) & (bj < j1)
+            Bd[rows[sel], bj[sel] - j0] = -bv[sel]
             B.assemble()
             tb = time.perf_counter()
             self._ksp.matSolve(B, X)
@@ -418,28 +436,26 @@ class FibreFlowSolver:
             if reason < 0:
                 raise ConvergenceError(f"linear basis: the multiple-right-hand-side solve failed (PETSc reason {reason})")
             tc = time.perf_counter()
-            for jj, (j, L) in enumerate(zip(cols_b, lifts)):
-                col = X.getDenseColumnVec(jj, mode="r")
-                P.mult(col, x)
-                X.restoreDenseColumnVec(jj, mode="r")
-                x.axpy(1.0, L)
-                A.mult(x, y)
-                force[j] = -sc * self.cmap.fibre_forces(y)
-                macro[j] = fm.eta_ref * self.cmap.macro_reactions(y) / (cell.Lx * cell.Ly)
-                x.copy(xp)
-                xp.pointwiseMult(xp, mask)
-                A.mult(xp, y)
-                fp[j] = -sc * self.cmap.fibre_forces(y)
-                if pressure:
-                    x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-                    with x.localForm() as lf:
-                        press[j] = fm.eta_ref * lf.array_r[pmap]
-            for obj in [B, X] + lifts:
+            for q, op in enumerate(ops):
+                Y = op.matMult(X)
+                R[q][:, j0:j1] = self._dense(Y)
+                Y.destroy()
+            if pressure:
+                Xf = P.matMult(X)  # the lifts have no pressure part
+                press[j0:j1] = fm.eta_ref * Xf.getDenseArray()[pmap].T
+                Xf.destroy()
+            for obj in (B, X):
                 obj.destroy()
             td = time.perf_counter()
             t_rhs, t_solve, t_post = t_rhs + tb - ta, t_solve + tc - tb, t_post + td - tc
-        for obj in (y, x, xp):
+        for obj in ops + [L, Bs]:
             obj.destroy()
+        tot, tot_p = R[0] + offs[0], R[1] + offs[1]
+        force = -sc * tot[:3 * nf].T.reshape(n_col, nf, 3)
+        fp = -sc * tot_p[:3 * nf].T.reshape(n_col, nf, 3)
+        macro = np.full((n_col, 2, 2), np.nan)
+        for i, (a_, b_) in enumerate(Jkeys):
+            macro[:, a_, b_] = fm.eta_ref * tot[3 * nf + i] / (cell.Lx * cell.Ly)
         now = time.perf_counter()
         stamps += [("right-hand sides", now - t_solve - t_post), ("multiple-RHS solve", now - t_post)]
         stamps.append(("forces and pressures per column", time.perf_counter()))
@@ -449,6 +465,31 @@ class FibreFlowSolver:
         log.info("linear basis: %d columns, %d dofs in %.2f s (%s)", n_col, self.num_dofs, wall,
                  ", ".join(f"{k} {v:.2f} s" for k, v in self.basis_timings.items()))
         return LinearBasis(list(columns), eta, force, fp, force - fp, macro, press, self._pressure_weights(), wall)
+
+    def _lift_members(self, spec) -> list:
+        """The lift of one basis column as (Vec, weight) pairs (see :meth:`_lift`)."""
+        if isinstance(spec, tuple) and len(spec) == 3 and spec[0] == "G":
+            a, b = int(spec[1]), int(spec[2])
+            if (a, b) not in self.cmap.J:
+                raise ValueError(f"a macroscopic gradient component G[{a},{b}] needs a cell periodic in {'xy'[b]}")
+            return [(self.cmap.J[(a, b)], 1.0)]
+        grp = [tuple(spec)] if np.ndim(spec) == 1 and len(spec) == 2 and np.isscalar(spec[0]) else \
+            [tuple(m) for m in spec]
+        self._check_unknowns(grp, "linear basis")
+        return [(self.cmap.lifts[(int(k), int(d))], 1.0) for k, d in grp]
+
+    def _dense(self, M) -> np.ndarray:
+        """A matrix whose rows are all on rank 0 (the G rows), as a dense array on every
+        rank."""
+        if M.getType().endswith("dense"):
+            out = M.getDenseArray().copy() if self.comm.rank == 0 else None
+        else:
+            M2 = M.convert("dense")
+            out = M2.getDenseArray().copy() if self.comm.rank == 0 else None
+            M2.destroy()
+        if self.comm.size > 1:
+            out = self.comm.bcast(out, root=0)
+        return np.asarray(out)
 
     def _pressure_mask(self) -> PETSc.Vec:
         """1 at the pressure dofs, 0 at the velocity dofs (a full vector)."""

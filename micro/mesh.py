@@ -25,7 +25,7 @@ import numpy as np
 
 from .geometry import GeometryError, PeriodicCell
 
-__all__ = ["MeshSpec", "CellMesh", "mesh_cell", "WEST", "EAST", "SOUTH", "NORTH", "FIBRE_TAG0", "MELT_TAG"]
+__all__ = ["MeshSpec", "CellMesh", "MeshArrays", "mesh_cell", "mesh_arrays", "build_mesh", "WEST", "EAST", "SOUTH", "NORTH", "FIBRE_TAG0", "MELT_TAG"]
 
 log = logging.getLogger(__name__)
 
@@ -138,52 +138,186 @@ def _self_image_gap(cell: PeriodicCell):
     return min(g) if g else np.inf
 
 
-def mesh_cell(cell: PeriodicCell, spec: MeshSpec = MeshSpec(), comm=None) -> CellMesh:
-    """Mesh the melt of ``cell`` with gmsh on rank 0 and distribute it over ``comm``.
+@dataclass
+class MeshArrays:
+    """A meshed cell as plain arrays, before DOLFINx (picklable: it can be made on one
+    rank and built into a mesh on another).
+
+    Attributes:
+        x: (n_nodes, 2) node coordinates, µm.
+        cells: (n_triangles, 3 or 6) nodes of each triangle in DOLFINx order (vertices,
+            then the mid-edge nodes opposite vertex 0, 1, 2).
+        facets: (n_facets, 2 or 3) nodes of each tagged boundary facet (vertices, then
+            the mid-edge node).
+        facet_values: (n_facets,) the facet tags (``WEST`` … ``FIBRE_TAG0 + k``).
+        order: geometry order, 1 or 2.
+        wall_s: seconds gmsh and the mid-edge nodes took.
+    """
+
+    x: np.ndarray
+    cells: np.ndarray
+    facets: np.ndarray
+    facet_values: np.ndarray
+    order: int
+    wall_s: float
+
+    @property
+    def triangles(self) -> int:
+        return int(self.cells.shape[0])
+
+
+def mesh_arrays(cell: PeriodicCell, spec: MeshSpec = MeshSpec()) -> MeshArrays:
+    """Mesh the melt of ``cell`` with gmsh on the calling rank (no MPI), as arrays.
+
+    gmsh makes the straight-sided mesh; for ``spec.order == 2`` the mid-edge nodes are
+    added here: at the chord midpoint, moved radially onto the fibre circle on a fibre
+    surface (where gmsh's own second-order nodes of a circular arc lie, at half the arc
+    angle), in a fraction of ``setOrder(2)``'s time.
 
     Raises:
         ValueError: ``spec.h_min`` larger than twice the narrowest gap.
+        GeometryError: a cell gmsh cannot mesh as required.
     """
     import gmsh
 
+    _check_spec(cell, spec)
+    t0 = time.perf_counter()
+    init_here = not gmsh.isInitialized()
+    if init_here:
+        gmsh.initialize(interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("cell")
+    try:
+        _build(gmsh, cell, spec)
+        m = gmsh.model.mesh
+        m.generate(2)
+        tags, xyz, _ = m.getNodes()
+        index = np.full(int(tags.max()) + 1, -1, dtype=np.int64)
+        index[tags.astype(np.int64)] = np.arange(tags.size)
+        tri = []
+        for et, _, nodes in zip(*m.getElements(2)):
+            if et != 2:
+                raise GeometryError(f"gmsh made elements of type {et} in the melt, not triangles")
+            tri.append(index[nodes.astype(np.int64)].reshape(-1, 3))
+        tri = np.concatenate(tri)
+        lines, values = [], []
+        for dim, ptag in gmsh.model.getPhysicalGroups(1):
+            for ent in gmsh.model.getEntitiesForPhysicalGroup(dim, ptag):
+                for et, _, nodes in zip(*m.getElements(1, ent)):
+                    seg = index[nodes.astype(np.int64)].reshape(-1, 2)
+                    lines.append(seg)
+                    values.append(np.full(seg.shape[0], ptag, dtype=np.int32))
+        x_all = xyz.reshape(-1, 3)[:, :2]
+    finally:
+        gmsh.model.remove()
+        if init_here:
+            gmsh.finalize()
+    lines = np.concatenate(lines) if lines else np.zeros((0, 2), dtype=np.int64)
+    values = np.concatenate(values) if values else np.zeros(0, dtype=np.int32)
+    # only the nodes the triangles use (gmsh also lists the geometry's points)
+    used = np.zeros(x_all.shape[0], dtype=bool)
+    used[tri.ravel()] = True
+    renum = np.cumsum(used) - 1
+    x, tri, lines = x_all[used], renum[tri], renum[lines]
+    if spec.order == 2:
+        x, tri, lines = _second_order(cell, x, tri, lines, values)
+    return MeshArrays(x, tri, lines, values, spec.order, time.perf_counter() - t0)
+
+
+def _second_order(cell: PeriodicCell, x, tri, lines, values):
+    """Mid-edge nodes for P2 geometry: straight edges at their midpoints, fibre-surface
+    edges on the circle (the chord midpoint moved radially)."""
+    nv = x.shape[0]
+    e = np.concatenate([tri[:, [1, 2]], tri[:, [0, 2]], tri[:, [0, 1]]])  # edge i opposite vertex i
+    e.sort(axis=1)
+    key = e[:, 0] * nv + e[:, 1]
+    ukey, inv = np.unique(key, return_inverse=True)
+    nt = tri.shape[0]
+    mids = inv.reshape(3, nt).T + nv
+    a, b = ukey // nv, ukey % nv
+    xm = 0.5 * (x[a] + x[b])
+    ls = np.sort(lines, axis=1)
+    lid = np.searchsorted(ukey, ls[:, 0] * nv + ls[:, 1])
+    if lines.shape[0] and (np.any(lid >= ukey.size) or np.any(ukey[np.minimum(lid, ukey.size - 1)] != ls[:, 0] * nv + ls[:, 1])):
+        raise GeometryError("a tagged boundary segment is not an edge of the triangles")
+    for k, f in enumerate(cell.fibres):
+        sel = lid[values == FIBRE_TAG0 + k]
+        if not sel.size:
+            continue
+        p = xm[sel]
+        centres = np.array([(cx, cy) for (cx, cy, _r, _s) in cell.images(k)])
+        d = np.hypot(p[:, None, 0] - centres[None, :, 0], p[:, None, 1] - centres[None, :, 1])
+        c = centres[np.argmin(np.abs(d - f.r), axis=1)]
+        v = p - c
+        xm[sel] = c + f.r * v / np.hypot(v[:, 0], v[:, 1])[:, None]
+    cells = np.concatenate([tri, mids], axis=1)
+    facets = np.concatenate([lines, (lid + nv)[:, None]], axis=1)
+    return np.concatenate([x, xm]), cells, facets
+
+
+def build_mesh(arrays: MeshArrays | None, cell: PeriodicCell, spec: MeshSpec, comm=None, root: int = 0) -> CellMesh:
+    """Distribute ``arrays`` (given on rank ``root`` of ``comm``, None elsewhere) as a
+    DOLFINx mesh with its facet tags."""
     from ._dolfinx import MPI, dolfinx
+    from dolfinx.io.gmsh import ufl_mesh
+    from dolfinx.io.utils import distribute_entity_data
 
     comm = comm or MPI.COMM_WORLD
+    t0 = time.perf_counter()
+    head = (arrays.order, arrays.triangles, arrays.wall_s) if comm.rank == root else None
+    order, n_tri, wall = comm.bcast(head, root=root)
+    nn = 3 if order == 1 else 6
+    nf = 2 if order == 1 else 3
+    if comm.rank == root:
+        cells, x, facets, vals = arrays.cells, arrays.x, arrays.facets, arrays.facet_values
+    else:
+        cells, x = np.zeros((0, nn), dtype=np.int64), np.zeros((0, 2))
+        facets, vals = np.zeros((0, nf), dtype=np.int64), np.zeros(0, dtype=np.int32)
+    domain = ufl_mesh(2 if order == 1 else 9, 2, dtype=np.float64)
+    mesh = dolfinx.mesh.create_mesh(comm, cells.astype(np.int64), domain, x, None, max_facet_to_cell_links=2)
+    ent, val = distribute_entity_data(mesh, 1, facets.astype(np.int64), vals.astype(np.int32))
+    mesh.topology.create_connectivity(1, 2)
+    tags = dolfinx.mesh.meshtags_from_entities(mesh, 1, dolfinx.graph.adjacencylist(ent), val.astype(np.int32))
+    tags.name = "facet_tags"
+    info = {"triangles": int(n_tri), **asdict(spec), "gmsh_wall_s": float(wall)}
+    info["mesh_wall_s"] = float(wall) + time.perf_counter() - t0
+    info["vertices"] = mesh.geometry.index_map().size_global
+    log.info("meshed cell %.4g × %.4g µm, %d fibres: %d triangles in %.2f s", cell.Lx, cell.Ly, len(cell.fibres),
+             n_tri, info["mesh_wall_s"])
+    return CellMesh(mesh, tags, cell, spec, info)
+
+
+def _check_spec(cell: PeriodicCell, spec: MeshSpec) -> None:
     gap, i, j = cell.min_gap()
     if gap is not None and spec.h_min > 2.0 * gap * (1 + 1e-9):
         raise ValueError(
             f"mesh size h_min = {spec.h_min:g} µm is larger than twice the narrowest gap "
             f"{gap:.4g} µm (fibres {i} and {j}); lower h_min")
-    t0 = time.perf_counter()
-    info = {}
+
+
+def mesh_cell(cell: PeriodicCell, spec: MeshSpec = MeshSpec(), comm=None) -> CellMesh:
+    """Mesh the melt of ``cell`` with gmsh on rank 0 and distribute it over ``comm``.
+
+    Raises:
+        ValueError: ``spec.h_min`` larger than twice the narrowest gap (on every rank).
+        GeometryError: a cell gmsh cannot mesh as required (on every rank).
+    """
+    from ._dolfinx import MPI
+
+    comm = comm or MPI.COMM_WORLD
+    _check_spec(cell, spec)
+    arrays, err = None, None
     if comm.rank == 0:
-        init_here = not gmsh.isInitialized()
-        if init_here:
-            gmsh.initialize(interruptible=False)
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.model.add("cell")
         try:
-            _build(gmsh, cell, spec)
-            m = gmsh.model.mesh
-            m.generate(2)
-            if spec.order == 2:
-                m.setOrder(2)
-            _, elem_tags, _ = m.getElements(2)
-            info["triangles"] = int(sum(len(t) for t in elem_tags))
-            data = dolfinx.io.gmsh.model_to_mesh(gmsh.model, comm, 0, gdim=2)
-        finally:
-            gmsh.model.remove()
-            if init_here:
-                gmsh.finalize()
-    else:
-        data = dolfinx.io.gmsh.model_to_mesh(None, comm, 0, gdim=2)
-    info = comm.bcast(info, root=0)
-    info.update(asdict(spec))
-    info["mesh_wall_s"] = time.perf_counter() - t0
-    info["vertices"] = data.mesh.geometry.index_map().size_global
-    log.info("meshed cell %.4g × %.4g µm, %d fibres: %d triangles in %.2f s", cell.Lx, cell.Ly, len(cell.fibres),
-             info["triangles"], info["mesh_wall_s"])
-    return CellMesh(data.mesh, data.facet_tags, cell, spec, info)
+            arrays = mesh_arrays(cell, spec)
+        except (GeometryError, ValueError) as e:
+            err = e
+        except Exception as e:  # gmsh's own errors: decided on every rank, not a hang
+            err = GeometryError(f"gmsh could not mesh the cell: {e}")
+    err = comm.bcast(err, root=0)
+    if err is not None:
+        raise err
+    return build_mesh(arrays, cell, spec, comm)
 
 
 def _build(gmsh, cell: PeriodicCell, spec: MeshSpec) -> None:

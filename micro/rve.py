@@ -332,10 +332,14 @@ class RVEModel:
         analysis: 'quasi-steady' (default) or 'transient'.
         n_steps: time steps of the transient ramp (≥ 1).
         comm: MPI communicator (default COMM_WORLD).
+        mesh_arrays: the cell already meshed, :func:`~micro.mesh.mesh_arrays` of
+            ``setup.cell`` at ``mesh``'s spec, given on rank 0 of ``comm`` (None on the
+            others): the model then skips gmsh (:func:`run_arrangements` meshes the last
+            round's packings ahead on ranks that would otherwise wait).
     """
 
     def __init__(self, setup: RVESetup | None = None, *, law="maxwell", mesh=None, analysis: str = "quasi-steady",
-                 n_steps: int = 20, comm=None):
+                 n_steps: int = 20, comm=None, mesh_arrays=None):
         if analysis not in ("quasi-steady", "transient"):
             raise ValueError(f"analysis must be 'quasi-steady' or 'transient', got {analysis!r}")
         if int(n_steps) < 1:
@@ -350,6 +354,7 @@ class RVEModel:
         self.n_steps = int(n_steps)
         self.mesh_name, self.mesh_spec = _mesh_spec(mesh)
         self.comm = comm
+        self._mesh_arrays = mesh_arrays
         self._basis = None
         self._M = None
         self.mesh_info = {}
@@ -378,8 +383,18 @@ class RVEModel:
 
         self.comm = self.comm or MPI.COMM_WORLD
         t0 = time.perf_counter()
-        cm = mesh_cell(self.setup.cell, self.mesh_spec, comm=self.comm)
-        self.wall["mesh_s"] = time.perf_counter() - t0
+        pre = self.comm.bcast(self._mesh_arrays is not None, root=0)
+        if pre:
+            from .mesh import build_mesh
+
+            cm = build_mesh(self._mesh_arrays, self.setup.cell, self.mesh_spec, comm=self.comm)
+            self._mesh_arrays = None
+            # the gmsh part ran ahead, elsewhere: counted once, as the work it was
+            self.wall["mesh_s"] = cm.info["mesh_wall_s"]
+            self.wall["meshed_ahead"] = True
+        else:
+            cm = mesh_cell(self.setup.cell, self.mesh_spec, comm=self.comm)
+            self.wall["mesh_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         solver = FibreFlowSolver(cm, self.law)
         self.wall["setup_s"] = time.perf_counter() - t0
@@ -657,6 +672,9 @@ def _inputs_key(setup: RVESetup, law: MeltLaw, mesh, analysis: str, n_steps: int
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
+_MESH_TAG = 7301
+
+
 def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, analysis: str = "quasi-steady",
                      n_steps: int = 20, setup_kw: dict | None = None, out_dir=None, group_size: int | None = None,
                      comm=None, show_progress: bool = True):
@@ -676,9 +694,10 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
         rank) and {'computed': seeds run at all, 'loaded': seeds taken whole from
         ``out_dir``, 'rates_computed': {seed: number of rates run}}.
     """
-    from .rates import merge_rates, missing_rates, select_rates
-
     from pathlib import Path
+
+    from .mesh import mesh_arrays
+    from .rates import merge_rates, missing_rates, select_rates
 
     from ._dolfinx import MPI
 
@@ -686,62 +705,111 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("no seeds given")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"a seed is given twice: {seeds}")
     gs = comm.size if group_size is None else int(group_size)
     if gs < 1 or comm.size % gs:
         raise ValueError(f"group_size must divide the {comm.size} ranks, got {group_size!r}")
     n_groups = comm.size // gs
     colour = comm.rank // gs
-    sub = comm.Split(colour, comm.rank)
     law_obj = resolve_law(law)
     out_dir = Path(out_dir) if out_dir is not None else None
-    mine = {}
-    computed, loaded, n_rates = [], [], {}
     rates = np.atleast_1d(np.asarray(rates, dtype=float))
-    try:
-        for seed in seeds[colour::n_groups]:
-            setup = RVESetup(cell=rve_cell(seed), seed=seed, **(setup_kw or {}))
-            key = _inputs_key(setup, law_obj, mesh, analysis, n_steps)
-            path = out_dir / f"rve_seed{seed}.h5" if out_dir is not None else None
-            old = None
-            if path is not None and sub.rank == 0 and path.is_file():  # the group's root decides
+    name, spec = _mesh_spec(mesh)
+    setups = {seed: RVESetup(cell=rve_cell(seed), seed=seed, **(setup_kw or {})) for seed in seeds}
+    keys = {seed: _inputs_key(setups[seed], law_obj, mesh, analysis, n_steps) for seed in seeds}
+    # what the cache holds, read once (by rank 0) for every seed
+    old = {}
+    if out_dir is not None and comm.rank == 0:
+        for seed in seeds:
+            path = out_dir / f"rve_seed{seed}.h5"
+            if path.is_file():
                 try:
-                    old = RVEResult.load(path)
+                    r = RVEResult.load(path)
                 except (OSError, ValueError, KeyError):
-                    old = None
-                if old is not None and old.provenance.get("inputs_key") != key:
-                    old = None
-            old = sub.bcast(old, root=0)
-            todo = missing_rates(old, rates)
-            if todo.size == 0:
-                mine[seed] = select_rates(old, rates)
-                loaded.append(seed)
-                n_rates[seed] = 0
-                log.info("arrangement %d: loaded from %s", seed, path)
-                continue
-            model = RVEModel(setup, law=law_obj, mesh=mesh, analysis=analysis, n_steps=n_steps, comm=sub)
+                    continue
+                if r.provenance.get("inputs_key") == keys[seed]:
+                    old[seed] = r
+    old = comm.bcast(old, root=0)
+    todo = {seed: missing_rates(old.get(seed), rates) for seed in seeds}
+    compute = [seed for seed in seeds if todo[seed].size]
+    # the groups take the packings to compute in turn; when the last round is partial,
+    # the groups it leaves idle mesh its packings at the start (gmsh is serial and a
+    # fifth of an arrangement's time), and hand the arrays over when the solving group
+    # has meshed its own first packing
+    solver_of = {seed: i % n_groups for i, seed in enumerate(compute)}
+    q, r = divmod(len(compute), n_groups)
+    ahead = {}  # seed -> the group that meshes it ahead
+    if q >= 1 and r:
+        for j, seed in enumerate(compute[q * n_groups:][: n_groups - r]):
+            ahead[seed] = r + j
+    sub = comm.Split(colour, comm.rank)
+    root_of = lambda g: g * gs  # noqa: E731  the world rank of group g's root
+    mine = {seed: select_rates(old[seed], rates) for seed in seeds if seed not in compute and comm.rank == 0}
+    computed, n_rates = [], {seed: 0 for seed in seeds if seed not in compute}
+    error = None
+    try:
+        # 1. meshes made ahead for other groups' last round (sent at once: the receiver
+        # takes them after meshing its own first packing)
+        for seed, g in ahead.items():
+            if g == colour and sub.rank == 0:
+                try:
+                    arr = mesh_arrays(setups[seed].cell, spec)
+                except Exception as e:  # delivered, and raised where the packing is solved
+                    arr = e
+                comm.send(arr, dest=root_of(solver_of[seed]), tag=_MESH_TAG)
+        received = {}
+        jobs = [seed for seed in compute if solver_of[seed] == colour]
+        for n, seed in enumerate(jobs):
+            arrays = None
+            if sub.rank == 0:
+                arrays = received.pop(seed, None)
+                if arrays is None:
+                    try:
+                        arrays = mesh_arrays(setups[seed].cell, spec)
+                    except Exception as e:  # after the hand-over below: a sender never waits in vain
+                        arrays = e
+                if n == 0:
+                    for s2, g in ahead.items():
+                        if solver_of[s2] == colour:
+                            received[s2] = comm.recv(source=root_of(g), tag=_MESH_TAG)
+            failed = sub.bcast(arrays if isinstance(arrays, Exception) else None, root=0)
+            if failed is not None:
+                raise failed
+            model = RVEModel(setups[seed], law=law_obj, mesh=mesh, analysis=analysis, n_steps=n_steps, comm=sub,
+                             mesh_arrays=arrays)
             try:
-                res = model.run(todo, show_progress=show_progress)
+                res = model.run(todo[seed], show_progress=show_progress)
             finally:
                 model.close()
-            res.provenance["inputs_key"] = key
-            res.provenance["group"] = {"groups": n_groups, "ranks_per_group": gs}
-            res = merge_rates(old, res)
-            res.provenance["inputs_key"] = key
-            if path is not None and sub.rank == 0:
-                res.save(path)
-            mine[seed] = select_rates(res, rates)
-            computed.append(seed)
-            n_rates[seed] = int(todo.size)
+            res.provenance["inputs_key"] = keys[seed]
+            res.provenance["group"] = {"groups": n_groups, "ranks_per_group": gs,
+                                       "meshed_ahead_by_group": ahead.get(seed)}
+            res = merge_rates(old.get(seed), res)
+            res.provenance["inputs_key"] = keys[seed]
+            if out_dir is not None and sub.rank == 0:
+                res.save(out_dir / f"rve_seed{seed}.h5")
+            if sub.rank == 0:
+                mine[seed] = select_rates(res, rates)
+                computed.append(seed)
+                n_rates[seed] = int(todo[seed].size)
+    except Exception as e:  # decided on every rank below, not left to hang the others
+        error = e
     finally:
         sub.Free()
-    # every group's rank 0 holds its results: share them with every rank
-    root = comm.rank % gs == 0
-    parts = comm.allgather((mine if root else {}, computed if root else [], loaded if root else [],
-                            n_rates if root else {}))
-    allres, info = {}, {"computed": [], "loaded": [], "rates_computed": {}}
-    for m, c, lo, nr in parts:
+    parts = comm.allgather((mine, computed, n_rates,
+                            None if error is None else (comm.rank, f"{type(error).__name__}: {error}")))
+    errs = [p[3] for p in parts if p[3] is not None]
+    if errs:
+        rank, e = errs[0]
+        if error is not None:
+            raise error
+        raise RuntimeError(f"arrangement sweep failed on rank {rank}: {e}")
+    allres, info = {}, {"computed": [], "loaded": [s for s in seeds if s not in compute], "rates_computed": {}}
+    for m, c, nr, _ in parts:
         allres.update(m)
         info["computed"] += c
-        info["loaded"] += lo
         info["rates_computed"].update(nr)
+    for seed in info["loaded"]:
+        log.info("arrangement %d: loaded from %s", seed, out_dir)
     return [allres[s] for s in seeds], info

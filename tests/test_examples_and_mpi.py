@@ -124,15 +124,18 @@ def test_rve_example_same_table_on_two_ranks(tmp_path, mpiexec):
 @pytest.mark.mpi
 def test_arrangements_split_over_rank_groups_give_the_serial_table(tmp_path, mpiexec):
     """Two groups of one rank each take different arrangements; the table is the
-    serial one."""
+    serial one. The third packing, solved by the first group in a round the second
+    group sits out, is meshed ahead by the second group and handed over."""
     code = ("import sys, numpy as np; from micro.rve import run_arrangements; from micro.table import RheologyTable; "
             "res, info = run_arrangements([0, 1, 2], mesh='coarse', rates=np.logspace(-3, 3, 5), group_size=int(sys.argv[1]), "
             "show_progress=False); t = RheologyTable.from_results(res); "
             "from micro._dolfinx import MPI; MPI.COMM_WORLD.rank == 0 and t.save(sys.argv[2]); "
-            "MPI.COMM_WORLD.rank == 0 and print(sorted(info['computed']))")
+            "MPI.COMM_WORLD.rank == 0 and print(sorted(info['computed']), "
+            "[r.provenance['group']['meshed_ahead_by_group'] for r in res])")
     serial = run_cmd([sys.executable, "-c", code, "1", str(tmp_path / "t1.h5")])
     split = run_cmd([mpiexec, "-n", "2", sys.executable, "-c", code, "1", str(tmp_path / "t2.h5")])
-    assert "[0, 1, 2]" in serial.stdout and "[0, 1, 2]" in split.stdout
+    assert "[0, 1, 2] [None, None, None]" in serial.stdout, serial.stdout
+    assert "[0, 1, 2] [None, None, 1]" in split.stdout, split.stdout
     from micro.table import RheologyTable
 
     a, b = RheologyTable.load(tmp_path / "t1.h5"), RheologyTable.load(tmp_path / "t2.h5")
