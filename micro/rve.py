@@ -389,9 +389,9 @@ class RVEModel:
 
             cm = build_mesh(self._mesh_arrays, self.setup.cell, self.mesh_spec, comm=self.comm)
             self._mesh_arrays = None
-            # the gmsh part ran ahead, elsewhere: counted once, as the work it was
+            # gmsh ran before the model (perhaps on another rank): its time is counted
+            # in mesh_s, not in total_s
             self.wall["mesh_s"] = cm.info["mesh_wall_s"]
-            self.wall["meshed_ahead"] = True
         else:
             cm = mesh_cell(self.setup.cell, self.mesh_spec, comm=self.comm)
             self.wall["mesh_s"] = time.perf_counter() - t0

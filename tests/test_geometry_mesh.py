@@ -79,3 +79,44 @@ def test_mesh_is_periodic_and_resolves_the_gap():
     # edges across the 0.01 µm gap are no longer than h_min (plus rounding)
     near = (np.abs(x[:, 0] - f.x) < 0.02) & (np.abs(x[:, 1] - (f.y + f.r + 0.005)) < 0.02)
     assert near.sum() >= 2 or cm.comm.size > 1
+
+
+def test_own_second_order_nodes_are_gmsh_s():
+    """mesh_arrays adds the mid-edge nodes itself (cheaper than gmsh's setOrder(2)):
+    they must be where gmsh puts them, the chord midpoint on a straight edge and half the
+    arc angle on a fibre surface, and the tags must name the same facets."""
+    import gmsh
+
+    from micro.mesh import _build, mesh_arrays
+
+    cell = PeriodicCell(8.0, 6.0, (Fibre(2.0, 3.0, 1.5), Fibre(7.6, 2.0, 1.0), Fibre(5.0, 5.6, 1.0)), (True, True), 0.01)
+    spec = MeshSpec(0.6, 0.05, 1.0, order=2)
+    ours = mesh_arrays(cell, spec)
+    gmsh.initialize(interruptible=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("ref")
+        _build(gmsh, cell, spec)
+        gmsh.model.mesh.generate(2)
+        gmsh.model.mesh.setOrder(2)
+        _, xyz, _ = gmsh.model.mesh.getNodes()
+        ref = xyz.reshape(-1, 3)[:, :2]
+        _, etags, _ = gmsh.model.mesh.getElements(2)
+        n_ref = sum(len(t) for t in etags)
+    finally:
+        gmsh.finalize()
+    assert ours.triangles == n_ref and ours.cells.shape[1] == 6
+    used = np.unique(ours.cells)
+    assert used.size == ours.x.shape[0]  # every node is used
+    # the same node set (gmsh also lists its geometry points, which are mesh vertices too)
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(ref).query(ours.x)
+    assert d.max() < 1e-10
+    # every mid-edge node of a fibre facet lies on its fibre's circle (some image of it)
+    for k, f in enumerate(cell.fibres):
+        sel = ours.facet_values == FIBRE_TAG0 + k
+        assert sel.any()
+        p = ours.x[ours.facets[sel, 2]]
+        dist = np.min([np.abs(np.hypot(p[:, 0] - cx, p[:, 1] - cy) - f.r) for (cx, cy, _r, _s) in cell.images(k)], axis=0)
+        assert dist.max() < 1e-12
