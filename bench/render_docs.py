@@ -291,6 +291,18 @@ def rve() -> str:
              + " | ≤ 8 GB |")
     L += ["", f"The paper: {sw['paper_hours_per_rate'][0]} h (1000 1/s) to {sw['paper_hours_per_rate'][1]} h "
           f"(0.001 1/s) per rate on {sw['paper_cores']} cores.", ""]
+    fa = load("rve_factorisation")
+    if fa and fa.get("orderings"):
+        L += ["### The MUMPS ordering", "",
+              f"The reduced Stokes matrix of seed 0 at the paper's resolution ({fa['dofs']} dofs), factorised "
+              "(LDLᵀ) with each ordering, 1 rank: `.venv/bin/python bench/rve_factorisation.py` → "
+              "`bench/results/rve_factorisation.json`. The library uses AMF.", "",
+              "| ordering | analysis (s) | factorisation (s) | total (s) | flops | factors (MB) | residual |",
+              "|---|---|---|---|---|---|---|"]
+        for k, o in fa["orderings"].items():
+            L.append(f"| {k.upper()} | {o['analysis_s']:.2f} | {o['numeric_s']:.2f} | {o['factorisation_s']:.2f} | "
+                     f"{o['flops']:.3g} | {o['factor_mb']} | {o['residual']:.1e} |")
+        L.append("")
     if conv:
         L += ["## Error against run time (mesh ladder, seed 0)", "",
               "Error against the paper-resolution mesh (the finest rung); wall time of the rung: meshing, set-up, "
