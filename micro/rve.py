@@ -390,8 +390,9 @@ class RVEModel:
             cm = build_mesh(self._mesh_arrays, self.setup.cell, self.mesh_spec, comm=self.comm)
             self._mesh_arrays = None
             # gmsh ran before the model (perhaps on another rank): its time is counted
-            # in mesh_s, not in total_s
+            # in mesh_s and in total_s, as the work it was
             self.wall["mesh_s"] = cm.info["mesh_wall_s"]
+            self._gmsh_before_s = cm.info["gmsh_wall_s"]
         else:
             cm = mesh_cell(self.setup.cell, self.mesh_spec, comm=self.comm)
             self.wall["mesh_s"] = time.perf_counter() - t0
@@ -512,7 +513,8 @@ class RVEModel:
         for i, rate in enumerate(progress(rates, desc="RVE rates", comm=self.comm, enable=show_progress)):
             self._one_rate(i, float(rate), out)
         self.wall["rates_s"] = time.perf_counter() - t0
-        self.wall["total_s"] = time.perf_counter() - t_all
+        # the gmsh time of a mesh made before the model, once (the run that built the basis)
+        self.wall["total_s"] = time.perf_counter() - t_all + self.__dict__.pop("_gmsh_before_s", 0.0)
         return RVEResult(setup=st.describe(), law=self.law.parameters(), analysis=self.analysis, gamma_dot=rates,
                          dP_req=st.dP_req if st.loading == "platens" else float("nan"), mesh=self.mesh_info,
                          provenance=provenance(self.comm, n_steps=self.n_steps if self.analysis == "transient" else 0),
