@@ -10,7 +10,7 @@ The quarter cross-section is solved with its free lateral surface (remeshed ever
 step), the yield branch regularised (Papanastasiou, --m). Compared with the thin-film
 model on the same gap history. Writes into --out:
 
-* fields/fe_squeeze_NNNN.xdmf (+ _data.h5): velocity, pressure, shear rate and the
+* fields/fe_squeeze_NNNN.xdmf (+ .h5): velocity, pressure, shear rate and the
   yielded indicator at every step (open the .xdmf files in ParaView; one file a step,
   since the mesh changes);
 * fe_pass.h5 (the history), fe_pass.png (load against the thin film, the free

@@ -533,6 +533,7 @@ def _newton(prob: _QuarterProblem, law, rate_scale, eta_ref, floor_hat, *, rtol,
         raise FEConvergenceError(f"{case}: non-finite residual at the start of Newton")
     picard_left = 0  # secant (Picard) steps still to take after Newton stalled
     picard_budget = 3 * max_iter  # Picard steps allowed in all, beside max_iter Newton steps
+    slow = 0  # Newton steps in a row that cut the residual by less than 30 %
     k = newton_its = 0
     while True:
         if r <= rtol * scale:
@@ -573,7 +574,15 @@ def _newton(prob: _QuarterProblem, law, rate_scale, eta_ref, floor_hat, *, rtol,
             raise FEConvergenceError(f"{case}: Newton line search found no decrease at iteration {k}, "
                                      f"residual {r / scale:.3e} (relative)")
         snap.destroy()
-        r = r_new
+        r_old, r = r, r_new
+        if not picard:
+            # an inconsistent tangent may also just crawl (accepted full steps, each a few
+            # per cent): three slow steps in a row count as a stall
+            slow = slow + 1 if r > 0.7 * r_old else 0
+            if slow >= 3 and picard_budget > 0:
+                log.debug("%s: Newton slow at %.3e; Picard steps", case, r / scale)
+                picard_left, r_stall, slow = min(20, picard_budget), r, 0
+                continue
         if picard:
             picard_left -= 1
             picard_budget -= 1
@@ -791,19 +800,27 @@ def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact):
         yl.x.array[:] = (law_solve.tau(g) > law_exact.tau_y).astype(float)
     else:
         yl.x.array[:] = 1.0
-    path = out_dir / f"fe_squeeze_{index:04d}.xdmf"
-    tmp = out_dir / f"fe_squeeze_{index:04d}_data.xdmf"  # its heavy data: fe_squeeze_NNNN_data.h5
+    # written whole in a temporary directory, then renamed: the heavy data first, the
+    # .xdmf (the file a reader opens, which names the .h5) last, so a crash leaves no
+    # half-written pair under the final names
+    name = f"fe_squeeze_{index:04d}"
+    tmp_dir = out_dir / f".{name}.tmp"
+    if prob.comm.rank == 0:
+        tmp_dir.mkdir(exist_ok=True)
+    prob.comm.barrier()
     msh.geometry.x[:] *= L
     try:
-        with dolfinx.io.XDMFFile(prob.comm, str(tmp), "w") as xf:
+        with dolfinx.io.XDMFFile(prob.comm, str(tmp_dir / f"{name}.xdmf"), "w") as xf:
             xf.write_mesh(msh)
             for f in (uf, pf, gd, yl):
                 xf.write_function(f, t)
     finally:
         msh.geometry.x[:] /= L
     prob.comm.barrier()
-    if prob.comm.rank == 0:  # the .h5 keeps the name the .xdmf refers to
-        os.replace(tmp, path)
+    if prob.comm.rank == 0:
+        os.replace(tmp_dir / f"{name}.h5", out_dir / f"{name}.h5")
+        os.replace(tmp_dir / f"{name}.xdmf", out_dir / f"{name}.xdmf")
+        tmp_dir.rmdir()
     prob.comm.barrier()
 
 

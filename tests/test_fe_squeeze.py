@@ -94,6 +94,44 @@ def test_constant_load_follows_thin_film_stefan_law():
     assert np.max(np.abs(r.area_drift)) < 3e-3
 
 
+def test_bingham_strip_under_constant_load_creeps_like_the_thin_film():
+    """The load driver with a yield-stress law: a Bingham strip (Bn = 1, W/h = 16) under
+    three times its yield load thins by about 13 % in 1 s, as the thin film with the
+    same regularisation does (within 1 % of h), and stays above the gap where its
+    yield load would meet the load, h₀/3^(1/3)."""
+    law = bingham(1.0)
+    W0 = 16 * H
+    F0 = 3 * float(tf.yield_load(law, H, W0))
+    r = fe_squeeze_under_load(law, H, W0, lambda t: F0, 1.0, n_steps=2, mesh_size=0.25, m=1.0, max_thinning=0.02,
+                              progress=False)
+    th = tf.squeeze_under_load(law.regularised(1.0), H, W0, lambda t: F0, 1.0, n_steps=2)
+    assert 0.8 * H < r.h[-1] < 0.9 * H and np.all(np.diff(r.h) < 0)
+    np.testing.assert_allclose(r.h, th.h, rtol=1e-2)
+    assert r.h[-1] > H / 3 ** (1 / 3)
+    np.testing.assert_allclose(r.F, F0, rtol=1e-6)  # the load the driver was given
+    assert np.max(np.abs(r.area_drift)) < 2e-3
+
+
+@pytest.mark.parametrize("factor", [30.0, 1e-3])
+def test_newton_with_a_wrong_tangent_falls_back_on_picard(factor, caplog):
+    """A law whose dτ/dγ̇ is wrong (30 times too stiff: Newton crawls; 1000 times too
+    soft) still converges to the right load, by secant (Picard) steps."""
+    import logging
+
+    from macro.laws import PowerLaw
+
+    class WrongTangent(PowerLaw):
+        def dtau(self, gd):
+            return factor * super().dtau(gd)
+
+    with caplog.at_level(logging.DEBUG, logger="macro.fe_squeeze"):
+        right = fe_squeeze(PowerLaw(5000.0, 0.4), H, 16 * H, V, mesh_size=0.25)
+        s = fe_squeeze(WrongTangent(5000.0, 0.4), H, 16 * H, V, mesh_size=0.25)
+    assert s.F == pytest.approx(right.F, rel=1e-8)
+    picard = [r.getMessage() for r in caplog.records if "Picard steps" in r.getMessage()]
+    assert picard and all("WrongTangent at" in m for m in picard)  # the right tangent needs none
+
+
 def test_extreme_bingham_numbers_converge():
     W = 8 * H
     s0 = fe_squeeze(bingham(0.0), H, W, V, mesh_size=0.25, m=1.0)  # τ_y = 0: a Newtonian law in HB form
@@ -120,8 +158,28 @@ def test_half_thickness_reduction_with_yield_stress_is_finite(tmp_path):
     np.testing.assert_array_equal(back.F, r.F)
     assert back.m == 1.0 and back.provenance["law"]["law"] == "HerschelBulkley"
     assert len(back.free_surface) == 3 and np.array_equal(back.free_surface[-1], r.free_surface[-1])
-    assert sorted(p.name for p in (tmp_path / "fields").glob("*.xdmf")) == ["fe_squeeze_0000.xdmf",
-                                                                           "fe_squeeze_0002.xdmf"]
+    assert sorted(p.name for p in (tmp_path / "fields").iterdir()) == [
+        "fe_squeeze_0000.h5", "fe_squeeze_0000.xdmf", "fe_squeeze_0002.h5", "fe_squeeze_0002.xdmf"]  # no temp left
+    # the field file of the last step holds what the history says, in SI units
+    import h5py
+
+    assert "fe_squeeze_0002.h5:/Mesh/mesh/geometry" in (tmp_path / "fields" / "fe_squeeze_0002.xdmf").read_text()
+    with h5py.File(tmp_path / "fields" / "fe_squeeze_0002.h5") as f:
+        x = f["Mesh/mesh/geometry"][:]
+        u = f["Function/velocity_m_per_s/1"][:]
+        p = f["Function/pressure_Pa/1"][:, 0]
+        gd = f["Function/gamma_dot_1_per_s/1"][:]
+        yl = f["Function/yielded/1"][:]
+    assert x[:, 0].max() == pytest.approx(r.x_max[-1], rel=1e-9)  # m
+    assert x[:, 1].max() == pytest.approx(0.5 * r.h[-1], rel=1e-9)  # the quarter: half the gap
+    top = np.abs(x[:, 1] - x[:, 1].max()) < 1e-9 * H
+    np.testing.assert_allclose(u[top, 1], -0.5 * r.V[-1], rtol=1e-9)  # each wall closes at V/2, m/s
+    assert np.abs(u[top, 0]).max() < 1e-9 * r.V[-1]  # no slip
+    assert np.abs(u[np.abs(x[:, 1]) < 1e-9 * H, 1]).max() < 1e-9 * r.V[-1]  # symmetry planes
+    assert np.abs(u[np.abs(x[:, 0]) < 1e-9 * H, 0]).max() < 1e-9 * r.V[-1]
+    o = np.argsort(x[top, 0])
+    assert 2 * np.trapezoid(p[top][o], x[top, 0][o]) == pytest.approx(r.F[-1], rel=0.02)  # Pa × m = N/m
+    assert np.all(np.isfinite(gd)) and gd.min() >= 0 and set(np.unique(yl)) <= {0.0, 1.0}
 
 
 def test_bad_inputs_raise_clear_errors():
