@@ -170,6 +170,27 @@ def two_fibre() -> str:
             L.append(f"| {label} | {qs[key]['wall_s']:.2f} | {w2} | {target} |")
         L += ["", f"Peak memory (1 rank, whole process): {speed['peak_rss_mb']:.0f} MB. "
               f"The paper: {speed['paper_per_rate']} per rate.", ""]
+    mp = load("two_fibre_moving_path")
+    if mp:
+        L += ["## Experiment: the transient on the moving path", "",
+              "`.venv/bin/python bench/two_fibre_moving_path.py` → `bench/results/two_fibre_moving_path.json` "
+              "(serial; not part of the library). Fibre 2 slides along its contact circle from `start_offset` to "
+              "alignment on an ALE mesh, the Maxwell mode stresses advected by the velocity relative to the mesh "
+              "(upwind DG). Melt force on fibre 2 at alignment, against the library's transient on the aligned "
+              "configuration with the same mesh and steps. Mesh scale s as in the ladder above. "
+              f"For scale: F_N = {mp['F_N_uN']:g} µN.", "",
+              "| rate (1/s) | start_offset (µm) | s | cells | steps | F_x,FM (µN) | moving / aligned F_x,FM | "
+              "lift F_y,FM (µN) | lift / drag | cell area change | wall (s) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for c in mp["cases"]:
+            L.append(f"| {c['rate']:g} | {c['start_offset_um']:g} | {c['scale']:g} | {c['cells']} | {c['n_steps']} | "
+                     f"{c['F_x_FM']:.4g} | {c['F_x_over_aligned']:.4f} | {c['F_y_FM']:.4g} | "
+                     f"{c['lift_over_drag']:.3f} | {c['cell_area_change'][0]:.2f}–{c['cell_area_change'][1]:.2f} | "
+                     f"{c['wall_s']:.1f} |")
+        w = mp["without_advection"]
+        L += ["", f"Without the relative advection (the stresses carried by the mesh, an arbitrary frame), the lift "
+              f"at {w['rate']:g} 1/s, offset {w['start_offset_um']:g} µm, s = {w['scale']:g}, {w['n_steps']} steps is "
+              f"{w['lift_over_drag']:.3f} × the drag: the advection is what sets the lift.", ""]
     return "\n".join(L)
 
 

@@ -427,18 +427,12 @@ def _mesh_quarter(comm, free: np.ndarray, htop: float, lc: float, ls: float):
     """gmsh (rank 0) triangulation of the quarter polygon, element size ``lc``
     (scaled) graded to ``ls`` at the free-surface points (a mesh node at each),
     distributed over ``comm``; returns (mesh, facet tags, triangles)."""
-    import gmsh
-
     from micro._dolfinx import dolfinx
+    from micro._gmsh import gmsh_model
 
     n_tri, err = 0, None
     if comm.rank == 0:
-        init_here = not gmsh.isInitialized()
-        if init_here:
-            gmsh.initialize(interruptible=False)
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.model.add("fe_squeeze_quarter")
-        try:
+        with gmsh_model("fe_squeeze_quarter") as gmsh:
             geo = gmsh.model.geo
             p0 = geo.addPoint(0.0, 0.0, 0.0, lc)
             pf = [geo.addPoint(float(x), float(y), 0.0, ls) for x, y in free]
@@ -484,10 +478,6 @@ def _mesh_quarter(comm, free: np.ndarray, htop: float, lc: float, ls: float):
             # every rank learns whether rank 0 has a mesh, so none waits in the distribution
             if comm.bcast(err, root=0) is None:
                 data = dolfinx.io.gmsh.model_to_mesh(gmsh.model, comm, 0, gdim=2)
-        finally:
-            gmsh.model.remove()
-            if init_here:
-                gmsh.finalize()
     else:
         err = comm.bcast(None, root=0)
         if err is None:

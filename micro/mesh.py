@@ -178,16 +178,11 @@ def mesh_arrays(cell: PeriodicCell, spec: MeshSpec = MeshSpec()) -> MeshArrays:
         ValueError: ``spec.h_min`` larger than twice the narrowest gap.
         GeometryError: a cell gmsh cannot mesh as required.
     """
-    import gmsh
+    from ._gmsh import gmsh_model
 
     _check_spec(cell, spec)
     t0 = time.perf_counter()
-    init_here = not gmsh.isInitialized()
-    if init_here:
-        gmsh.initialize(interruptible=False)
-    gmsh.option.setNumber("General.Terminal", 0)
-    gmsh.model.add("cell")
-    try:
+    with gmsh_model("cell") as gmsh:
         _build(gmsh, cell, spec)
         m = gmsh.model.mesh
         m.generate(2)
@@ -208,10 +203,6 @@ def mesh_arrays(cell: PeriodicCell, spec: MeshSpec = MeshSpec()) -> MeshArrays:
                     lines.append(seg)
                     values.append(np.full(seg.shape[0], ptag, dtype=np.int32))
         x_all = xyz.reshape(-1, 3)[:, :2]
-    finally:
-        gmsh.model.remove()
-        if init_here:
-            gmsh.finalize()
     lines = np.concatenate(lines) if lines else np.zeros((0, 2), dtype=np.int64)
     values = np.concatenate(values) if values else np.zeros(0, dtype=np.int32)
     # only the nodes the triangles use (gmsh also lists the geometry's points)
