@@ -120,3 +120,23 @@ def test_own_second_order_nodes_are_gmsh_s():
         p = ours.x[ours.facets[sel, 2]]
         dist = np.min([np.abs(np.hypot(p[:, 0] - cx, p[:, 1] - cy) - f.r) for (cx, cy, _r, _s) in cell.images(k)], axis=0)
         assert dist.max() < 1e-12
+
+
+def test_straight_sided_meshes_still_build():
+    """order = 1 (straight-sided fibres): the same triangles as the curved mesh, three
+    nodes each, and fibre facets tagged; the fibre resistance is about 1 % off the
+    curved one (DESIGN.md's measure of what curved geometry buys)."""
+    from micro.fibre_flow import FibreFlowSolver
+    from micro.melt import Newtonian
+
+    cell = two_fibre_cell(d_cl=0.05)
+    out = {}
+    for order in (1, 2):
+        cm = mesh_cell(cell, MeshSpec(0.3, 0.05, 1.0, order=order))
+        assert cm.mesh.geometry.dofmaps[0].shape[1] == (3 if order == 1 else 6)
+        for k in (0, 1):
+            assert cm.facet_tags.find(FIBRE_TAG0 + k).size > 0
+        R, _ = FibreFlowSolver(cm, Newtonian(421.0)).resistance([(1, 0)])
+        out[order] = (cm.info["triangles"], R[1, 0, 0])
+    assert out[1][0] == out[2][0]
+    assert 0.003 < abs(out[1][1] / out[2][1] - 1) < 0.03
