@@ -248,15 +248,26 @@ def _second_order(cell: PeriodicCell, x, tri, lines, values):
 
 def build_mesh(arrays: MeshArrays | None, cell: PeriodicCell, spec: MeshSpec, comm=None, root: int = 0) -> CellMesh:
     """Distribute ``arrays`` (given on rank ``root`` of ``comm``, None elsewhere) as a
-    DOLFINx mesh with its facet tags."""
+    DOLFINx mesh with its facet tags.
+
+    Raises:
+        ValueError: on every rank, if the arrays are not a mesh of ``spec`` (wrong type,
+            order or shapes, nodes out of range).
+    """
     from ._dolfinx import MPI, dolfinx
     from dolfinx.io.gmsh import ufl_mesh
     from dolfinx.io.utils import distribute_entity_data
 
     comm = comm or MPI.COMM_WORLD
     t0 = time.perf_counter()
-    head = (arrays.order, arrays.triangles, arrays.wall_s) if comm.rank == root else None
-    order, n_tri, wall = comm.bcast(head, root=root)
+    head = None
+    if comm.rank == root:
+        problem = _arrays_problem(arrays, spec)
+        head = problem if problem else (arrays.order, arrays.triangles, arrays.wall_s)
+    head = comm.bcast(head, root=root)
+    if isinstance(head, str):  # decided on every rank
+        raise ValueError(f"build_mesh: {head}")
+    order, n_tri, wall = head
     nn = 3 if order == 1 else 6
     nf = 2 if order == 1 else 3
     if comm.rank == root:
@@ -276,6 +287,24 @@ def build_mesh(arrays: MeshArrays | None, cell: PeriodicCell, spec: MeshSpec, co
     log.info("meshed cell %.4g × %.4g µm, %d fibres: %d triangles in %.2f s", cell.Lx, cell.Ly, len(cell.fibres),
              n_tri, info["mesh_wall_s"])
     return CellMesh(mesh, tags, cell, spec, info)
+
+
+def _arrays_problem(arrays, spec: MeshSpec) -> str | None:
+    """What is wrong with ``arrays`` as a mesh of ``spec`` (None if nothing)."""
+    if not isinstance(arrays, MeshArrays):
+        return f"expected the MeshArrays of mesh_arrays() on the root rank, got {type(arrays).__name__}"
+    if arrays.order != spec.order:
+        return f"the arrays are of geometry order {arrays.order}, the mesh spec asks for {spec.order}"
+    nn = 3 if arrays.order == 1 else 6
+    if arrays.cells.ndim != 2 or arrays.cells.shape[1] != nn or arrays.cells.shape[0] == 0:
+        return f"cells must be (n, {nn}) for order {arrays.order}, got shape {arrays.cells.shape}"
+    if arrays.x.ndim != 2 or arrays.x.shape[1] != 2 or not np.all(np.isfinite(arrays.x)):
+        return f"x must be finite (n, 2) coordinates, got shape {arrays.x.shape}"
+    if arrays.cells.min() < 0 or arrays.cells.max() >= arrays.x.shape[0]:
+        return "a cell names a node that is not in x"
+    if arrays.facets.shape[0] != arrays.facet_values.shape[0]:
+        return "facets and facet_values differ in length"
+    return None
 
 
 def _check_spec(cell: PeriodicCell, spec: MeshSpec) -> None:

@@ -140,3 +140,20 @@ def test_straight_sided_meshes_still_build():
         out[order] = (cm.info["triangles"], R[1, 0, 0])
     assert out[1][0] == out[2][0]
     assert 0.003 < abs(out[1][1] / out[2][1] - 1) < 0.03
+
+
+def test_build_mesh_rejects_arrays_that_are_not_a_mesh_of_the_spec():
+    from dataclasses import replace
+
+    from micro.mesh import build_mesh, mesh_arrays
+
+    cell = two_fibre_cell(d_cl=0.05)
+    spec = MeshSpec(0.6, 0.05, 1.0)
+    a = mesh_arrays(cell, spec)
+    with pytest.raises(ValueError, match="geometry order 2, the mesh spec asks for 1"):
+        build_mesh(a, cell, MeshSpec(0.6, 0.05, 1.0, order=1))
+    with pytest.raises(ValueError, match="expected the MeshArrays"):
+        build_mesh(None, cell, spec)
+    with pytest.raises(ValueError, match="not in x"):
+        build_mesh(replace(a, cells=a.cells + a.x.shape[0]), cell, spec)
+    assert build_mesh(a, cell, spec).info["triangles"] == a.triangles
