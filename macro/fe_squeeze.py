@@ -65,6 +65,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -523,7 +524,7 @@ def _newton(prob: _QuarterProblem, law, rate_scale, eta_ref, floor_hat, *, rtol,
         raise FEConvergenceError(f"{case}: non-finite residual at the start of Newton")
     picard_left = 0  # secant (Picard) steps still to take after Newton stalled
     picard_budget = 3 * max_iter  # Picard steps allowed in all, beside max_iter Newton steps
-    slow = 0  # Newton steps in a row that cut the residual by less than 30 %
+    crawl = []  # the residuals of the Newton steps since the last Picard steps
     k = newton_its = 0
     while True:
         if r <= rtol * scale:
@@ -559,19 +560,20 @@ def _newton(prob: _QuarterProblem, law, rate_scale, eta_ref, floor_hat, *, rtol,
                 # points, the end of its yield branch): take secant steps until the residual
                 # has fallen tenfold, then return to Newton
                 log.debug("%s: Newton stalled at %.3e; Picard steps", case, r / scale)
-                picard_left, r_stall = min(20, picard_budget), r
+                picard_left, r_stall, crawl = min(20, picard_budget), r, []
                 continue
             raise FEConvergenceError(f"{case}: Newton line search found no decrease at iteration {k}, "
                                      f"residual {r / scale:.3e} (relative)")
         snap.destroy()
-        r_old, r = r, r_new
+        r = r_new
         if not picard:
-            # an inconsistent tangent may also just crawl (accepted full steps, each a few
-            # per cent): three slow steps in a row count as a stall
-            slow = slow + 1 if r > 0.7 * r_old else 0
-            if slow >= 3 and picard_budget > 0:
-                log.debug("%s: Newton slow at %.3e; Picard steps", case, r / scale)
-                picard_left, r_stall, slow = min(20, picard_budget), r, 0
+            # an inconsistent tangent may also just crawl, every step accepted and each a
+            # few per cent: five Newton steps that together have not halved the residual
+            # count as a stall (a healthy Newton, damped or not, does far better)
+            crawl.append(r)
+            if len(crawl) >= 6 and crawl[-1] > 0.5 * crawl[-6] and picard_budget > 0:
+                log.debug("%s: Newton crawling at %.3e; Picard steps", case, r / scale)
+                picard_left, r_stall, crawl = min(20, picard_budget), r, []
                 continue
         if picard:
             picard_left -= 1
@@ -796,7 +798,8 @@ def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact):
     name = f"fe_squeeze_{index:04d}"
     tmp_dir = out_dir / f".{name}.tmp"
     if prob.comm.rank == 0:
-        tmp_dir.mkdir(exist_ok=True)
+        shutil.rmtree(tmp_dir, ignore_errors=True)  # what a crashed earlier write left
+        tmp_dir.mkdir()
     prob.comm.barrier()
     msh.geometry.x[:] *= L
     try:
@@ -807,11 +810,18 @@ def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact):
     finally:
         msh.geometry.x[:] /= L
     prob.comm.barrier()
+    problem = None
     if prob.comm.rank == 0:
-        os.replace(tmp_dir / f"{name}.h5", out_dir / f"{name}.h5")
-        os.replace(tmp_dir / f"{name}.xdmf", out_dir / f"{name}.xdmf")
-        tmp_dir.rmdir()
-    prob.comm.barrier()
+        try:
+            (out_dir / f"{name}.xdmf").unlink(missing_ok=True)  # no old .xdmf beside a new .h5
+            os.replace(tmp_dir / f"{name}.h5", out_dir / f"{name}.h5")
+            os.replace(tmp_dir / f"{name}.xdmf", out_dir / f"{name}.xdmf")
+            tmp_dir.rmdir()
+        except OSError as e:
+            problem = f"could not write the field file {out_dir / name}.xdmf: {e}"
+    problem = prob.comm.bcast(problem, root=0)  # decided on every rank
+    if problem is not None:
+        raise OSError(problem)
 
 
 # ------------------------------------------------------------------------------------

@@ -33,6 +33,7 @@ the melt on the fibre is its negative.
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -53,24 +54,20 @@ def _collapse_map(sub):
     return V, m.astype(np.int64)
 
 
-class _LiftVectors:
+class _LiftVectors(Mapping):
     """The rigid lifts E_kd as PETSc Vecs, each made on first use from its sparse form
-    (a read-only mapping (k, d) → Vec)."""
+    and kept (a read-only mapping (k, d) → Vec). Iterating over ``values()`` or
+    ``items()`` makes them all: use the keys, or :attr:`ConstraintMap.lifts`, where the
+    sparse form will do."""
 
     def __init__(self, W, lifts):
         self._W, self._lifts, self._vecs = W, lifts, {}
-
-    def __contains__(self, key):
-        return key in self._lifts
 
     def __iter__(self):
         return iter(self._lifts)
 
     def __len__(self):
         return len(self._lifts)
-
-    def keys(self):
-        return self._lifts.keys()
 
     def __getitem__(self, key):
         v = self._vecs.get(key)

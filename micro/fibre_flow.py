@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._dolfinx import PETSc
+from ._dolfinx import MPI, PETSc
 from .constraints import ConstraintMap
 from .melt import MeltLaw
 from .mesh import CellMesh
@@ -171,6 +171,7 @@ class FibreFlowSolver:
         pc = self._ksp.getPC()
         pc.setFactorSetUpSolverType()
         F = pc.getFactorMatrix()
+        F.setOptionsPrefix(prefix)  # the user's -<prefix>mat_mumps_* options still reach MUMPS
         for k, v in ((7, 2), (12, 1)):
             if not opts.hasName(f"{prefix}mat_mumps_icntl_{k}"):
                 F.setMumpsIcntl(k, v)
@@ -359,7 +360,9 @@ class FibreFlowSolver:
         products with the whole block of columns. Needs a linear
         law at the current time step (Newtonian, or Maxwell relaxed or at a fixed step)
         and no stress history: the state is reset first. ``block`` columns are solved
-        together (memory: two dense blocks of reduced-vector size).
+        together (memory: two dense blocks of reduced-vector size, and with ``pressure``
+        one of full-vector size; 32 columns of the RVE at the paper's resolution are
+        about 0.8 GB).
         """
         if not self.forms.linear:
             raise TypeError("linear_basis() needs a linear law (Newtonian or Maxwell); use solve() and forces()")
@@ -411,7 +414,8 @@ class FibreFlowSolver:
         Vp, pmap = self._pressure_dofs()
         press = np.empty((n_col, pmap.size)) if pressure else np.empty((n_col, 0))
         n_own_full = P.getLocalSize()[0]
-        if pressure and pmap.size and pmap.max() >= n_own_full:
+        ghost_p = bool(pressure and pmap.size and pmap.max() >= n_own_full)
+        if comm.allreduce(ghost_p, op=MPI.LOR):  # decided together, before the collective solve
             raise RuntimeError("linear basis: an owned pressure dof maps to a ghost of the mixed space")
         t_rhs = time.perf_counter() - stamps[-1][1]
         t_solve = t_post = 0.0
@@ -467,7 +471,9 @@ class FibreFlowSolver:
         return LinearBasis(list(columns), eta, force, fp, force - fp, macro, press, self._pressure_weights(), wall)
 
     def _lift_members(self, spec) -> list:
-        """The lift of one basis column as (Vec, weight) pairs (see :meth:`_lift`)."""
+        """The lift of one basis column as (sparse lift, weight) pairs: a fibre unknown
+        (k, d), a rigid group [(k, d), ...] moving together, or ("G", a, b), a unit
+        macroscopic gradient."""
         if isinstance(spec, tuple) and len(spec) == 3 and spec[0] == "G":
             a, b = int(spec[1]), int(spec[2])
             if (a, b) not in self.cmap.J:

@@ -302,8 +302,13 @@ def _arrays_problem(arrays, spec: MeshSpec) -> str | None:
         return f"x must be finite (n, 2) coordinates, got shape {arrays.x.shape}"
     if arrays.cells.min() < 0 or arrays.cells.max() >= arrays.x.shape[0]:
         return "a cell names a node that is not in x"
+    nf = 2 if arrays.order == 1 else 3
+    if arrays.facets.ndim != 2 or arrays.facets.shape[1] != nf:
+        return f"facets must be (n, {nf}) for order {arrays.order}, got shape {arrays.facets.shape}"
     if arrays.facets.shape[0] != arrays.facet_values.shape[0]:
         return "facets and facet_values differ in length"
+    if arrays.facets.size and (arrays.facets.min() < 0 or arrays.facets.max() >= arrays.x.shape[0]):
+        return "a facet names a node that is not in x"
     return None
 
 

@@ -728,7 +728,8 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
             if path.is_file():
                 try:
                     r = RVEResult.load(path)
-                except (OSError, ValueError, KeyError):
+                except Exception as e:  # noqa: BLE001 - an unreadable cache file is recomputed, on every rank
+                    log.warning("arrangement %d: cache file %s unreadable (%s); computing it again", seed, path, e)
                     continue
                 if r.provenance.get("inputs_key") == keys[seed]:
                     old[seed] = r
@@ -789,12 +790,19 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
                                        "meshed_ahead_by_group": ahead.get(seed)}
             res = merge_rates(old.get(seed), res)
             res.provenance["inputs_key"] = keys[seed]
-            if out_dir is not None and sub.rank == 0:
-                res.save(out_dir / f"rve_seed{seed}.h5")
-            if sub.rank == 0:
-                mine[seed] = select_rates(res, rates)
-                computed.append(seed)
-                n_rates[seed] = int(todo[seed].size)
+            problem = None
+            if sub.rank == 0:  # the group's root writes and keeps it; its failure is the group's
+                try:
+                    if out_dir is not None:
+                        res.save(out_dir / f"rve_seed{seed}.h5")
+                    mine[seed] = select_rates(res, rates)
+                    computed.append(seed)
+                    n_rates[seed] = int(todo[seed].size)
+                except Exception as e:  # noqa: BLE001
+                    problem = f"arrangement {seed}: {type(e).__name__}: {e}"
+            problem = sub.bcast(problem, root=0)
+            if problem is not None:
+                raise RuntimeError(problem)
     except Exception as e:  # decided on every rank below, not left to hang the others
         error = e
     finally:

@@ -63,3 +63,33 @@ def test_unknown_fibre_unknowns_are_named(cell_mesh):
     with pytest.raises(ValueError, match="shape"):
         s.solve(np.zeros((4, 2)))
     s.destroy()
+
+
+def test_linear_solver_orders_with_amf_unless_the_user_says_otherwise():
+    """The symmetric (LDLᵀ) factorisation uses MUMPS' AMF ordering (cheaper analysis at
+    the RVE's size, bench/rve_factorisation.py); a user's -<prefix>mat_mumps_icntl_7
+    still wins, and so do the solver's other prefixed MUMPS options."""
+    from micro._dolfinx import PETSc
+    from micro.fibre_flow import FibreFlowSolver
+    from micro.geometry import two_fibre_cell
+    from micro.melt import Newtonian
+    from micro.mesh import MeshSpec, mesh_cell
+
+    cm = mesh_cell(two_fibre_cell(d_cl=0.05), MeshSpec(0.3, 0.05, 1.0))
+    used = []
+    for user in (None, 5):
+        s = FibreFlowSolver(cm, Newtonian(421.0))
+        prefix = s._ksp.getOptionsPrefix()
+        opts = PETSc.Options()
+        if user is not None:
+            opts.setValue(f"{prefix}mat_mumps_icntl_7", user)
+        try:
+            s.resistance([(1, 0)])
+            F = s._ksp.getPC().getFactorMatrix()
+            used.append((F.getMumpsInfog(7), F.getMumpsIcntl(12)))
+        finally:
+            if user is not None:
+                opts.delValue(f"{prefix}mat_mumps_icntl_7")
+            s.destroy()
+    assert used[0] == (2, 1)  # AMF, no compressed-graph pre-processing
+    assert used[1][0] == 5  # METIS, as the user asked

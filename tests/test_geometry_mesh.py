@@ -84,7 +84,8 @@ def test_mesh_is_periodic_and_resolves_the_gap():
 def test_own_second_order_nodes_are_gmsh_s():
     """mesh_arrays adds the mid-edge nodes itself (cheaper than gmsh's setOrder(2)):
     they must be where gmsh puts them, the chord midpoint on a straight edge and half the
-    arc angle on a fibre surface, and the tags must name the same facets."""
+    arc angle on a fibre surface, each in the column of its edge (node 3 + j on the edge
+    opposite vertex j)."""
     import gmsh
 
     from micro.mesh import _build, mesh_arrays
@@ -113,6 +114,15 @@ def test_own_second_order_nodes_are_gmsh_s():
 
     d, _ = cKDTree(ref).query(ours.x)
     assert d.max() < 1e-10
+    # node 3 + j belongs to the edge opposite vertex j: at most an arc's sagitta
+    # r − √(r² − L²/4) from its chord midpoint (a wrong column: about half an edge away)
+    r_min = min(f.r for f in cell.fibres)
+    for j, (a, b) in enumerate(((1, 2), (0, 2), (0, 1))):
+        pa, pb, m = ours.x[ours.cells[:, a]], ours.x[ours.cells[:, b]], ours.x[ours.cells[:, 3 + j]]
+        edge = np.linalg.norm(pb - pa, axis=1)
+        off = np.linalg.norm(m - 0.5 * (pa + pb), axis=1)
+        assert np.all(off <= (r_min - np.sqrt(r_min ** 2 - 0.25 * edge ** 2)) * (1 + 1e-9) + 1e-12)
+        assert np.sum(off > 1e-12) < 0.2 * off.size  # most edges are straight: exact midpoints
     # every mid-edge node of a fibre facet lies on its fibre's circle (some image of it)
     for k, f in enumerate(cell.fibres):
         sel = ours.facet_values == FIBRE_TAG0 + k
@@ -154,6 +164,10 @@ def test_build_mesh_rejects_arrays_that_are_not_a_mesh_of_the_spec():
         build_mesh(a, cell, MeshSpec(0.6, 0.05, 1.0, order=1))
     with pytest.raises(ValueError, match="expected the MeshArrays"):
         build_mesh(None, cell, spec)
-    with pytest.raises(ValueError, match="not in x"):
+    with pytest.raises(ValueError, match="a cell names a node that is not in x"):
         build_mesh(replace(a, cells=a.cells + a.x.shape[0]), cell, spec)
+    with pytest.raises(ValueError, match="a facet names a node that is not in x"):
+        build_mesh(replace(a, facets=a.facets + a.x.shape[0]), cell, spec)
+    with pytest.raises(ValueError, match=r"facets must be \(n, 3\)"):
+        build_mesh(replace(a, facets=a.facets[:, :2]), cell, spec)
     assert build_mesh(a, cell, spec).info["triangles"] == a.triangles
