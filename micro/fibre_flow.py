@@ -234,6 +234,11 @@ class FibreFlowSolver:
         self.G = np.zeros((2, 2))
         self._key = None
 
+    def geometry_changed(self) -> None:
+        """The mesh has moved (an ALE step): the next solve assembles and factorises
+        the matrix again instead of reusing the factorisation."""
+        self._key = None
+
     # ---------------------------------------------------------------------------------
     def solve(self, U, case: str = "fibre flow", G=None) -> SolveInfo:
         """Solve the melt for fibre velocities ``U`` (n_fibres × 2, µm/s) and the

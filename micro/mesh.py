@@ -246,9 +246,13 @@ def _second_order(cell: PeriodicCell, x, tri, lines, values):
     return np.concatenate([x, xm]), cells, facets
 
 
-def build_mesh(arrays: MeshArrays | None, cell: PeriodicCell, spec: MeshSpec, comm=None, root: int = 0) -> CellMesh:
+def build_mesh(arrays: MeshArrays | None, cell: PeriodicCell, spec: MeshSpec, comm=None, root: int = 0, *,
+               ghost_facets: bool = False) -> CellMesh:
     """Distribute ``arrays`` (given on rank ``root`` of ``comm``, None elsewhere) as a
-    DOLFINx mesh with its facet tags.
+    DOLFINx mesh with its facet tags. ``ghost_facets``: each rank also holds the cells
+    across its shared facets (DOLFINx's ``GhostMode.shared_facet``), which interior-facet
+    integrals (the DG advection of the moving two-fibre path) need in parallel; off by
+    default, since nothing else does.
 
     Raises:
         ValueError: on every rank, if the arrays are not a mesh of ``spec`` (wrong type,
@@ -276,7 +280,10 @@ def build_mesh(arrays: MeshArrays | None, cell: PeriodicCell, spec: MeshSpec, co
         cells, x = np.zeros((0, nn), dtype=np.int64), np.zeros((0, 2))
         facets, vals = np.zeros((0, nf), dtype=np.int64), np.zeros(0, dtype=np.int32)
     domain = ufl_mesh(2 if order == 1 else 9, 2, dtype=np.float64)
-    mesh = dolfinx.mesh.create_mesh(comm, cells.astype(np.int64), domain, x, None, max_facet_to_cell_links=2)
+    part = None
+    if ghost_facets and comm.size > 1:
+        part = dolfinx.mesh.create_cell_partitioner(dolfinx.mesh.GhostMode.shared_facet, 2)
+    mesh = dolfinx.mesh.create_mesh(comm, cells.astype(np.int64), domain, x, part, max_facet_to_cell_links=2)
     ent, val = distribute_entity_data(mesh, 1, facets.astype(np.int64), vals.astype(np.int32))
     mesh.topology.create_connectivity(1, 2)
     tags = dolfinx.mesh.meshtags_from_entities(mesh, 1, dolfinx.graph.adjacencylist(ent), val.astype(np.int32))
@@ -320,8 +327,9 @@ def _check_spec(cell: PeriodicCell, spec: MeshSpec) -> None:
             f"{gap:.4g} µm (fibres {i} and {j}); lower h_min")
 
 
-def mesh_cell(cell: PeriodicCell, spec: MeshSpec = MeshSpec(), comm=None) -> CellMesh:
-    """Mesh the melt of ``cell`` with gmsh on rank 0 and distribute it over ``comm``.
+def mesh_cell(cell: PeriodicCell, spec: MeshSpec = MeshSpec(), comm=None, *, ghost_facets: bool = False) -> CellMesh:
+    """Mesh the melt of ``cell`` with gmsh on rank 0 and distribute it over ``comm``
+    (``ghost_facets``: see :func:`build_mesh`).
 
     Raises:
         ValueError: ``spec.h_min`` larger than twice the narrowest gap (on every rank).
@@ -342,7 +350,7 @@ def mesh_cell(cell: PeriodicCell, spec: MeshSpec = MeshSpec(), comm=None) -> Cel
     err = comm.bcast(err, root=0)
     if err is not None:
         raise err
-    return build_mesh(arrays, cell, spec, comm)
+    return build_mesh(arrays, cell, spec, comm, ghost_facets=ghost_facets)
 
 
 def _build(gmsh, cell: PeriodicCell, spec: MeshSpec) -> None:

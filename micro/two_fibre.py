@@ -209,14 +209,29 @@ class TwoFibreModel:
             no memory, so for it the two analyses coincide and the transient one is
             not recomputed.
         n_steps: time steps of the transient analysis.
+        path: for the transient analysis, 'aligned' (default: the configuration of
+            vertical alignment throughout) or 'moving' (fibre 2 slides along its contact
+            circle to alignment on an ALE mesh, :mod:`micro.ale`, and the mode stresses
+            are advected with the melt relative to the mesh, :mod:`micro.advection`:
+            the memory of the path then gives a lift, which the aligned path cannot).
+            Needs a curved mesh (order 2).
+        cfl: the Courant number of the advection's sub-steps (moving path only).
         comm: MPI communicator (default COMM_WORLD; unused without polymer).
         solver_options: keyword arguments for :class:`~micro.fibre_flow.FibreFlowSolver`.
     """
 
     def __init__(self, setup: TwoFibreSetup = TwoFibreSetup(), *, law="maxwell", mesh=None,
-                 analysis: str = "quasi-steady", n_steps: int = 5, comm=None, solver_options=None):
+                 analysis: str = "quasi-steady", n_steps: int = 5, path: str = "aligned", cfl: float = 0.2,
+                 comm=None, solver_options=None):
         if analysis not in ("quasi-steady", "transient"):
             raise ValueError(f"analysis must be 'quasi-steady' or 'transient', got {analysis!r}")
+        if path not in ("aligned", "moving"):
+            raise ValueError(f"path must be 'aligned' or 'moving', got {path!r}")
+        if not (0.0 < cfl <= 1.0):
+            raise ValueError(f"cfl must lie in (0, 1], got {cfl!r}")
+        if path == "moving" and analysis != "transient":
+            raise ValueError("path='moving' is a transient analysis: give analysis='transient'")
+        self.path = path
         if int(n_steps) < 1:
             raise ValueError(f"n_steps must be ≥ 1, got {n_steps!r}")
         self.n_steps = int(n_steps)
@@ -229,6 +244,12 @@ class TwoFibreModel:
         self._solver = None
         self._R = None
         self._melt = {}  # rate → (melt force on both fibres (2 × 2), separation rate)
+        self.cfl = float(cfl)
+        self._memory = False
+        if path == "moving" and self.mesh_spec.order != 2:
+            raise ValueError("path='moving' needs a curved mesh (MeshSpec order 2)")
+        self.path_info = {}  # rate → the moving mesh's extreme area ratios and advection sub-steps
+        self._motion = None
         self.mesh_info = {}
         self.setup_wall_s = 0.0
 
@@ -244,7 +265,9 @@ class TwoFibreModel:
         self.comm = self.comm or MPI.COMM_WORLD
         st = self.setup
         cell = two_fibre_cell(d_f=st.d_f, d_l=st.d_l, volume_fraction=st.volume_fraction, d_cl=st.d_cl)
-        cm = mesh_cell(cell, self.mesh_spec, comm=self.comm)
+        moving = self.path == "moving"
+        cm = mesh_cell(cell, self.mesh_spec, comm=self.comm, ghost_facets=moving)
+        self._cm = cm
         self._solver = FibreFlowSolver(cm, self.law, **self.solver_options)
         self.mesh_info = dict(cm.info, dofs=self._solver.num_dofs, cell=cell.describe())
         self._memory = bool(self._solver.forms.modes) and self.analysis == "transient"
@@ -261,7 +284,9 @@ class TwoFibreModel:
         st = self.setup
         v = rate * st.h_f
         solver = self._ensure_solver()
-        if self._memory:
+        if self._memory and self.path == "moving":
+            M, uy = self._moving_path_forces(solver, rate, v)
+        elif self._memory:
             M, uy = self._transient_forces(solver, rate, v)
         elif self._R is not None:
             R, g0 = self._R
@@ -293,13 +318,81 @@ class TwoFibreModel:
             solver.solve(U, case=f"two-fibre transient at {rate:g} 1/s, step {j + 1}/{self.n_steps}")
             if j < self.n_steps - 1:
                 solver.forms.update_history()
+        return self._final_forces(solver, U)
+
+    def _final_forces(self, solver, U):
+        """Melt forces at the last step, and the lift-off there: if the melt lifts fibre 2
+        by more than F_N, the affine response in fibre 2's y velocity gives the
+        separation rate that balances F_N."""
+        st = self.setup
         M = solver.forces()["total"]
         uy = 0.0
-        if M[1, 1] > st.F_N:  # lift-off at the last step: its affine response in fibre 2's y velocity
+        if M[1, 1] > st.F_N:
             R, g0 = solver.resistance([(1, 1)], U_base=U)
             uy = (-st.F_N - g0[1, 1]) / R[1, 1, 0]
             M = -(R[:, :, 0] * uy + g0)
         return M, uy
+
+    def _path_tools(self):
+        """The moving mesh and the mode-stress advection (made once, on first use)."""
+        if getattr(self, "_motion", None) is None:
+            from ._dolfinx import dolfinx
+            from .advection import PeriodicDGAdvection
+            from .ale import ContactPathMotion
+
+            from .constraints import _collapse_map
+
+            fm = self._solver.forms
+            self._motion = ContactPathMotion(self._cm, fixed=0, moving=1)
+            V, vmap = _collapse_map(fm.W.sub(0))
+            self._w_of_v = vmap.reshape(-1, V.dofmap.index_map_bs)
+            if self._w_of_v.shape != self._motion._w_of_v.shape:  # pragma: no cover - same mesh, same spaces
+                raise RuntimeError("the moving mesh's velocity nodes differ from the solver's")
+            self._beta = dolfinx.fem.Function(fm.V, name="relative_velocity")
+            self._advection = PeriodicDGAdvection(self._cm, fm.modes[0]["tau"].function_space, self._beta,
+                                                  cfl=self.cfl)
+        return self._motion, self._advection
+
+    def _moving_path_forces(self, solver, rate, v):
+        """Step 2 in time on the moving path: fibre 2 slides along its contact circle
+        from ``start_offset`` left of alignment to alignment at v in x, ``n_steps``
+        implicit steps on an ALE mesh (:mod:`micro.ale`), the mode stresses carried by
+        the velocity relative to the mesh (:mod:`micro.advection`) between the steps
+        (first-order splitting). Melt forces at alignment, where the mesh is the
+        reference (aligned) one again."""
+        st = self.setup
+        motion, adv = self._path_tools()
+        fm = solver.forms
+        h_f = motion.R
+        t_s = st.start_offset / v
+        dt = t_s / self.n_steps
+        solver.reset()
+        fm.set_time_step(dt)
+        w_of_v = self._w_of_v
+        u_prev = None
+        lo, hi, nsub = 1.0, 1.0, 0
+        try:
+            for j in range(self.n_steps):
+                x_c = -st.start_offset + v * (j + 1) * dt if j < self.n_steps - 1 else 0.0
+                th = math.asin(x_c / h_f)
+                dD = motion.move_to(th)
+                lo, hi = min(lo, motion.area_ratio[0]), max(hi, motion.area_ratio[1])
+                solver.geometry_changed()
+                if u_prev is not None:
+                    self._beta.x.array[:] = (u_prev - dD / dt).ravel()
+                    nsub += adv.advect([m["tau"] for m in fm.modes], dt)
+                U = np.array([[0.0, 0.0], [v, -v * math.tan(th)]])
+                solver.solve(U, case=f"two-fibre moving path at {rate:g} 1/s, step {j + 1}/{self.n_steps}")
+                with solver.x.localForm() as lf:
+                    u_prev = np.asarray(lf.array)[w_of_v].copy()
+                if j < self.n_steps - 1:
+                    fm.update_history()
+            out = self._final_forces(solver, U)
+        finally:
+            motion.restore()
+            solver.geometry_changed()
+        self.path_info[rate] = {"area_ratio": [lo, hi], "advection_substeps": nsub}
+        return out
 
     def run(self, rates=DEFAULT_RATES, *, friction: str | None = None, show_progress: bool = True) -> TwoFibreResult:
         """The sweep over ``rates`` (1/s); ``friction`` overrides the setup's
@@ -336,7 +429,10 @@ class TwoFibreModel:
             wall_s=wall,
         )
         res.provenance = provenance(self.comm, wall_s=wall, setup_wall_s=self.setup_wall_s,
-                                    n_steps=self.n_steps if self.analysis == "transient" else None)
+                                    n_steps=self.n_steps if self.analysis == "transient" else None,
+                                    path=self.path if self.analysis == "transient" else None)
+        if self._memory and self.path == "moving":
+            res.provenance["moving_path"] = {f"{g:g}": self.path_info[float(g)] for g in rates}
         values = np.column_stack([np.asarray(getattr(res, k), dtype=float) for k in TwoFibreResult.ARRAYS])
         if not np.all(np.isfinite(values)):
             raise FloatingPointError(f"two-fibre: a non-finite result at rates {rates[~np.isfinite(values).all(1)]}")
@@ -389,16 +485,20 @@ class TwoFibreModel:
                 "t1_over_lambda_max": t1 / lam_max if lam_max else float("inf")}
 
     def close(self) -> None:
+        if self._motion is not None:
+            self._motion.destroy()
+            self._advection.destroy()
+            self._motion = None
         if self._solver is not None:
             self._solver.destroy()
             self._solver = None
 
 
 def run_two_fibre(setup: TwoFibreSetup = TwoFibreSetup(), *, law="maxwell", rates=DEFAULT_RATES, mesh=None,
-                  analysis: str = "quasi-steady", n_steps: int = 5, comm=None, solver_options=None,
-                  show_progress: bool = True) -> TwoFibreResult:
+                  analysis: str = "quasi-steady", n_steps: int = 5, path: str = "aligned", comm=None,
+                  solver_options=None, show_progress: bool = True) -> TwoFibreResult:
     """Run the two-fibre model once (see :class:`TwoFibreModel` for the arguments)."""
-    model = TwoFibreModel(setup, law=law, mesh=mesh, analysis=analysis, n_steps=n_steps, comm=comm,
+    model = TwoFibreModel(setup, law=law, mesh=mesh, analysis=analysis, n_steps=n_steps, path=path, comm=comm,
                           solver_options=solver_options)
     try:
         return model.run(rates, show_progress=show_progress)

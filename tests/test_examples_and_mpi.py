@@ -84,10 +84,11 @@ def test_two_fibre_example_same_numbers_on_two_ranks(tmp_path, mpiexec):
 
 @pytest.mark.mpi
 def test_constraint_machinery_on_two_ranks(mpiexec):
-    """The homogenisation, force-driven-fibre and packing tests, whose assertions are
+    """The homogenisation, force-driven-fibre, packing, RVE and moving-path tests, whose assertions are
     tight closed-form or balance checks, pass unchanged with the mesh split over two
     ranks."""
-    files = [str(ROOT / "tests" / f) for f in ("test_periodic_homogenisation.py", "test_fibre_flow.py", "test_packing.py", "test_rve.py")]
+    files = [str(ROOT / "tests" / f) for f in ("test_periodic_homogenisation.py", "test_fibre_flow.py", "test_packing.py", "test_rve.py",
+                                                "test_moving_path.py")]
     p = run_cmd([mpiexec, "-n", "2", sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *files])
     assert p.stdout.count(" passed") == 2  # one summary line per rank
 

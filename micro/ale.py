@@ -1,0 +1,276 @@
+"""The moving mesh of a fibre sliding round its contact partner (ALE, arbitrary
+Lagrangian–Eulerian).
+
+In the two-fibre model's step 2, fibre 2 slides along its contact circle round fibre 1:
+its centre is c₂(θ) = c₁ + R(θ)(c₂,ref − c₁), R(θ) the clockwise rotation by the contact
+angle θ (θ = 0 in the reference configuration, vertical alignment; θ < 0 before it).
+:class:`ContactPathMotion` moves the reference mesh with it:
+
+* Near the contact both fibre surfaces turn rigidly about fibre 1's centre with the
+  contact, so the narrow gap keeps its mesh; away from it fibre 2's surface translates
+  and fibre 1's stays. A surface point turns about its own fibre's centre by
+  a = θ·s(cos φ), φ its angle from the direction to the partner fibre and s a smoothstep
+  from 1 (φ ≤ ``blend[0]``) to 0 (φ ≥ ``blend[1]``): the surfaces stay exactly on their
+  circles, the points only slide along them.
+* The interior follows by a harmonic extension of that surface motion with the cell's
+  periodicity (a periodic displacement), solved once per configuration with one
+  factorisation of the reference mesh. The displacement is a
+  function of θ, not of the path's time steps, and θ = 0 gives the reference mesh back
+  exactly.
+
+Units: µm for positions and displacements, radians for θ. The mesh must be curved
+(geometry order 2), so that the velocity nodes are the geometry nodes.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from ._dolfinx import MPI
+from .constraints import _collapse_map
+
+__all__ = ["ContactPathMotion", "MeshMotionError"]
+
+log = logging.getLogger(__name__)
+
+
+class MeshMotionError(RuntimeError):
+    """The moving mesh would invert or crush a cell; the message names the configuration."""
+
+
+def _smoothstep(c, c_in, c_out):
+    t = np.clip((c - c_out) / (c_in - c_out), 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def _rotate_cw(v, a):
+    ca, sa = np.cos(a), np.sin(a)
+    return np.column_stack([ca * v[:, 0] + sa * v[:, 1], -sa * v[:, 0] + ca * v[:, 1]])
+
+
+class ContactPathMotion:
+    """ALE motion of a periodic cell's mesh as fibre ``moving`` slides round fibre
+    ``fixed`` at constant centre distance (see the module docstring).
+
+    Args:
+        cm: the meshed cell in the reference configuration (geometry order 2). Its
+            mesh is moved in place by :meth:`move_to`; :meth:`restore` puts it back.
+        fixed, moving: the two fibres' indices in ``cm.cell``.
+        blend: the angles (degrees) from the contact direction between which the
+            surface motion blends from the contact's rotation to the fibre's own.
+        min_area_ratio: the smallest allowed ratio of a cell's area to its reference
+            area (and its inverse the largest); a configuration beyond it raises
+            :class:`MeshMotionError`.
+    """
+
+    def __init__(self, cm, *, fixed: int = 0, moving: int = 1, blend=(20.0, 60.0),
+                 min_area_ratio: float = 0.2):
+        if cm.spec.order != 2:
+            raise ValueError("the moving mesh needs a curved mesh (MeshSpec order 2), got order "
+                             f"{cm.spec.order}")
+        if not (0.0 <= blend[0] < blend[1] <= 180.0):
+            raise ValueError(f"blend must be two angles 0 ≤ a < b ≤ 180 degrees, got {blend!r}")
+        if not (0.0 < min_area_ratio < 1.0):
+            raise ValueError(f"min_area_ratio must lie in (0, 1), got {min_area_ratio!r}")
+        self.cm = cm
+        self.comm = cm.mesh.comm
+        self.min_area_ratio = float(min_area_ratio)
+        self._c_in, self._c_out = math.cos(math.radians(blend[0])), math.cos(math.radians(blend[1]))
+        cell = cm.cell
+        f1, f2 = cell.fibres[fixed], cell.fibres[moving]
+        self.c1 = np.array([f1.x, f1.y])
+        self.c2_ref = np.array([f2.x, f2.y])
+        # the partner image in contact: the closest one
+        shifts = np.array(cell.shifts(), dtype=float)
+        d = self.c2_ref[None, :] - (self.c1[None, :] + shifts)
+        j = int(np.argmin(np.hypot(d[:, 0], d[:, 1])))
+        self.c1 = self.c1 + shifts[j]  # fibre 1's image next to fibre 2 (its motion is periodic anyway)
+        self.arm = self.c2_ref - self.c1
+        self.R = float(np.hypot(*self.arm))  # centre distance, µm
+
+        # the extension: a vector Laplacian on the Taylor–Hood space (its pressure block
+        # a plain mass, decoupled), with the cell's constraint map, so that the
+        # displacement is periodic and prescribed on the fibre surfaces
+        W, cmap = self._extension_operator()
+        coords = np.zeros((W.dofmap.index_map.size_local + W.dofmap.index_map.num_ghosts, 2))
+        for c in (0, 1):
+            Vc, mc = _collapse_map(W.sub(0).sub(c))
+            coords[mc] = Vc.tabulate_dof_coordinates()[: len(mc), :2]
+        # the surface dofs each fibre owns here: indices, reference positions, image
+        # centres, contact directions
+        self._surf = []
+        for k, f, c_ref in ((fixed, f1, self.c1 - shifts[j]), (moving, f2, self.c2_ref)):
+            idx = {d_: cmap.lifts[(k, d_)][0] for d_ in (0, 1)}
+            pts = {d_: coords[idx[d_]] for d_ in (0, 1)}
+            entry = {"moving": k == moving}
+            for d_ in (0, 1):
+                p = pts[d_]
+                err = np.abs(np.hypot(p[:, None, 0] - (c_ref[0] + shifts[None, :, 0]),
+                                      p[:, None, 1] - (c_ref[1] + shifts[None, :, 1])) - f.r)
+                sh = shifts[np.argmin(err, axis=1)] if p.size else np.zeros((0, 2))
+                rel = p - (c_ref + sh)
+                n = self.arm / self.R if k == fixed else -self.arm / self.R
+                cosphi = (rel @ n) / np.maximum(np.hypot(rel[:, 0], rel[:, 1]), 1e-300)
+                entry[d_] = (idx[d_], p, rel, sh, _smoothstep(cosphi, self._c_in, self._c_out))
+            entry["c_ref"] = c_ref
+            self._surf.append(entry)
+
+        # velocity dofs (collapsed V, blocked) ↔ mixed-space indices ↔ geometry nodes
+        msh = cm.mesh
+        V, vmap = _collapse_map(W.sub(0))
+        self.V = V
+        self._w_of_v = vmap.reshape(-1, V.dofmap.index_map_bs)
+        gdm = np.asarray(msh.geometry.dofmaps[0])
+        vdm = np.asarray(V.dofmap.list)
+        if gdm.shape != vdm.shape:
+            raise RuntimeError(f"geometry nodes per cell {gdm.shape[1]} ≠ velocity nodes per cell {vdm.shape[1]}")
+        self._node_of_v = np.full(self._w_of_v.shape[0], -1, dtype=np.int64)
+        self._node_of_v[vdm.ravel()] = gdm.ravel()
+        if np.any(self._node_of_v < 0):
+            raise RuntimeError("a velocity node has no geometry node")
+        self.x_ref = msh.geometry.x.copy()
+        xv = V.tabulate_dof_coordinates()[:, :2]
+        gap = float(np.abs(xv - self.x_ref[self._node_of_v, :2]).max()) if xv.size else 0.0
+        if self.comm.allreduce(gap, op=MPI.MAX) > 1e-9 * max(cell.Lx, cell.Ly):
+            raise RuntimeError("the velocity nodes are not the geometry nodes (dof layouts differ)")
+        self._tri = gdm[:, :3]
+        self._area_ref = self._areas(self.x_ref)
+        self.theta = 0.0
+        self.D = np.zeros((self._w_of_v.shape[0], 2))  # displacement of every local velocity node, µm
+        self.area_ratio = (1.0, 1.0)
+
+    def _extension_operator(self):
+        """Assemble and factorise ∫ ∇u:∇v dx + ∫ p q dx in the reference configuration.
+
+        A harmonic extension, not the Stokes one: in the pores between four fibres an
+        incompressible extension of a 0.25 µm slide circulates and crushed cells to
+        a third of their area (default two-fibre mesh); the harmonic one changes them by
+        at most 7 %. Jacobian-based stiffening (k ∝ A_K^−χ, χ = 1, 2) did not do better."""
+        import basix.ufl
+        import ufl
+        from dolfinx import fem
+        from dolfinx.fem import petsc as fem_petsc
+
+        from ._dolfinx import PETSc
+        from .constraints import ConstraintMap
+        from .stokes import make_ksp
+
+        msh = self.cm.mesh
+        cell = msh.basix_cell()
+        P2 = basix.ufl.element("Lagrange", cell, 2, shape=(2,))
+        P1 = basix.ufl.element("Lagrange", cell, 1)
+        W = fem.functionspace(msh, basix.ufl.mixed_element([P2, P1]))
+        (u, p), (v, q) = ufl.TrialFunctions(W), ufl.TestFunctions(W)
+        form = fem.form(ufl.inner(ufl.grad(u), ufl.grad(v)) * ufl.dx + p * q * ufl.dx)
+        cmap = ConstraintMap(W, self.cm, pin_pressure=False)
+        A = fem_petsc.assemble_matrix(form)
+        A.assemble()
+        Ar = A.PtAP(cmap.P)
+        Ar.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+        ksp = make_ksp(self.comm, "alemotion_")
+        pc = ksp.getPC()
+        pc.setType("cholesky")
+        pc.setFactorSolverType("mumps")
+        ksp.setOperators(Ar)
+        ksp.setUp()
+        self._A, self._Ar, self._ksp, self._cmap = A, Ar, ksp, cmap
+        self._L = fem_petsc.create_vector(W)
+        self._y = fem_petsc.create_vector(W)
+        self._r = cmap.create_reduced_vector()
+        self._xr = self._r.duplicate()
+        return W, cmap
+
+    def _extend(self, idx, vals, case: str) -> np.ndarray:
+        """The extension's full vector (owned and ghost entries) for the surface values."""
+        from ._dolfinx import PETSc
+        from .stokes import ConvergenceError
+
+        L, y = self._L, self._y
+        with L.localForm() as lf:
+            lf.set(0.0)
+        L.array[idx] = vals
+        self._A.mult(L, y)
+        self._cmap.P.multTranspose(y, self._r)
+        self._r.scale(-1.0)
+        self._ksp.solve(self._r, self._xr)
+        if self._ksp.getConvergedReason() < 0:
+            raise ConvergenceError(f"{case}: the mesh-motion solve failed (PETSc reason "
+                                   f"{self._ksp.getConvergedReason()})")
+        self._cmap.P.mult(self._xr, y)
+        y.axpy(1.0, L)
+        y.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        with y.localForm() as lf:
+            return np.asarray(lf.array).copy()
+
+    # ---------------------------------------------------------------------------------
+    def centre(self, theta: float) -> np.ndarray:
+        """Fibre 2's centre at contact angle ``theta`` (rad), µm."""
+        return self.c1 + _rotate_cw(self.arm[None, :], theta)[0]
+
+    def _areas(self, x):
+        t = self._tri
+        return ((x[t[:, 1], 0] - x[t[:, 0], 0]) * (x[t[:, 2], 1] - x[t[:, 0], 1])
+                - (x[t[:, 2], 0] - x[t[:, 0], 0]) * (x[t[:, 1], 1] - x[t[:, 0], 1]))
+
+    def surface_displacement(self, theta: float):
+        """Owned mixed-space indices of the fibre-surface velocity dofs and their
+        displacement (µm) from the reference configuration at contact angle ``theta``."""
+        idx, vals = [], []
+        c2 = self.centre(theta)
+        for e in self._surf:
+            centre = c2 if e["moving"] else e["c_ref"]
+            for d_ in (0, 1):
+                i, p, rel, sh, s = e[d_]
+                new = centre + sh + _rotate_cw(rel, theta * s)
+                idx.append(i)
+                vals.append(new[:, d_] - p[:, d_])
+        return np.concatenate(idx), np.concatenate(vals)
+
+    def displacement(self, theta: float) -> np.ndarray:
+        """Displacement (µm) of every local velocity node (owned and ghost) from the
+        reference configuration at contact angle ``theta`` (rad): (n_nodes, 2)."""
+        if theta == 0.0:
+            return np.zeros_like(self.D)
+        idx, vals = self.surface_displacement(theta)
+        return self._extend(idx, vals, f"mesh motion at contact angle {theta:.4g} rad")[self._w_of_v]
+
+    def move_to(self, theta: float) -> np.ndarray:
+        """Move the mesh to contact angle ``theta`` (rad). Returns the change of every
+        local velocity node's position since the last configuration (µm, (n, 2)): divided
+        by the step's time it is the mesh velocity w.
+
+        Raises:
+            MeshMotionError: a cell's area would fall below ``min_area_ratio`` of its
+                reference (or rise above its inverse), on every rank.
+        """
+        D = self.displacement(theta)
+        x = self.x_ref.copy()
+        x[self._node_of_v, :2] += D
+        q = self._areas(x) / self._area_ref
+        lo = self.comm.allreduce(float(q.min()) if q.size else 1.0, op=MPI.MIN)
+        hi = self.comm.allreduce(float(q.max()) if q.size else 1.0, op=MPI.MAX)
+        if lo < self.min_area_ratio or hi > 1.0 / self.min_area_ratio:
+            raise MeshMotionError(
+                f"moving mesh: at contact angle {theta:.4g} rad (fibre 2 {self.R * math.sin(theta):+.4g} µm from "
+                f"alignment) a cell's area would change by a factor {lo:.3g}..{hi:.3g}, beyond "
+                f"{self.min_area_ratio:g}; shorten start_offset or refine the mesh")
+        self.area_ratio = (lo, hi)
+        self.cm.mesh.geometry.x[:] = x
+        dD = D - self.D
+        self.D, self.theta = D, float(theta)
+        return dD
+
+    def restore(self) -> None:
+        """Put the mesh back in its reference configuration."""
+        self.cm.mesh.geometry.x[:] = self.x_ref
+        self.D[:] = 0.0
+        self.theta = 0.0
+
+    def destroy(self) -> None:
+        self.restore()
+        for o in (self._A, self._Ar, self._ksp, self._L, self._y, self._r, self._xr):
+            o.destroy()
+        self._cmap.destroy()

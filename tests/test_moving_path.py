@@ -1,0 +1,238 @@
+"""The moving two-fibre path: the ALE mesh motion (micro.ale), the periodic upwind DG
+advection of the mode stresses (micro.advection) and the transient on the moving path
+(TwoFibreModel(path="moving")).
+
+Every test here also runs with the mesh split over two ranks
+(tests/test_examples_and_mpi.py), and those that compare COMM_WORLD with COMM_SELF
+check that the split changes nothing.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from micro._dolfinx import MPI
+
+import ufl  # noqa: E402
+from dolfinx import fem  # noqa: E402
+
+from micro.advection import PeriodicDGAdvection  # noqa: E402
+from micro.ale import ContactPathMotion, MeshMotionError  # noqa: E402
+from micro.geometry import PeriodicCell, two_fibre_cell  # noqa: E402
+from micro.mesh import MeshSpec, mesh_cell  # noqa: E402
+from micro.two_fibre import TwoFibreModel, TwoFibreSetup  # noqa: E402
+
+COARSE = MeshSpec(h_max=0.2, h_min=0.02, gap_elements=0.5)
+
+
+# --------------------------------------------------------------------------------------
+# advection
+def _advect_wave(h, comm, n_steps=10):
+    """A smooth periodic field carried by a uniform velocity round a pure-melt cell:
+    the L2 error against the exact translate, relative to its norm."""
+    L, b, T = 2.0, np.array([1.0, 0.5]), 2.0
+
+    def exact(x, t):
+        return np.sin(2 * np.pi * (x[0] - b[0] * t) / L) * np.cos(2 * np.pi * (x[1] - b[1] * t) / L)
+
+    cm = mesh_cell(PeriodicCell(L, L, ()), MeshSpec(h, h, 1.0, 2), comm=comm, ghost_facets=True)
+    S = fem.functionspace(cm.mesh, ("DG", 1, (2, 2)))
+    V = fem.functionspace(cm.mesh, ("Lagrange", 2, (2,)))
+    beta = fem.Function(V)
+    beta.interpolate(lambda x: np.vstack([np.full(x.shape[1], b[0]), np.full(x.shape[1], b[1])]))
+    f, g = fem.Function(S), fem.Function(S)
+    f.interpolate(lambda x: np.vstack([exact(x, 0.0), 2 * exact(x, 0.0), -exact(x, 0.0), 0 * x[0]]))
+    f2 = fem.Function(S)
+    f2.x.array[:] = 3.0 * f.x.array
+    adv = PeriodicDGAdvection(cm, S, beta, cfl=0.2)
+    for _ in range(n_steps):
+        adv.advect([f, f2], T / n_steps)
+    g.interpolate(lambda x: np.vstack([exact(x, T), 2 * exact(x, T), -exact(x, T), 0 * x[0]]))
+    err = math.sqrt(comm.allreduce(fem.assemble_scalar(fem.form(ufl.inner(f - g, f - g) * ufl.dx)), op=MPI.SUM))
+    err /= math.sqrt(comm.allreduce(fem.assemble_scalar(fem.form(ufl.inner(g, g) * ufl.dx)), op=MPI.SUM))
+    lin = np.abs(f2.x.array - 3.0 * f.x.array).max()  # the fields are advanced together, independently
+    adv.destroy()
+    return err, lin
+
+
+def test_dg_advection_carries_a_wave_round_the_periodic_cell_at_second_order():
+    errs = []
+    for h in (0.2, 0.1):
+        e, lin = _advect_wave(h, MPI.COMM_WORLD)
+        assert lin < 1e-10
+        errs.append(e)
+    # the wave crosses the cell once in x and half in y: periodic inflow works, DG1 +
+    # SSP-RK2 converges at second order
+    assert errs[1] < 0.015
+    assert errs[0] / errs[1] > 3.5
+
+
+def test_dg_advection_same_on_every_rank_split():
+    e_world, _ = _advect_wave(0.2, MPI.COMM_WORLD, n_steps=3)
+    e_self, _ = _advect_wave(0.2, MPI.COMM_SELF, n_steps=3)
+    assert e_world == pytest.approx(e_self, rel=1e-10)
+
+
+def test_dg_advection_rejects_bad_input():
+    cm = mesh_cell(PeriodicCell(2.0, 2.0, ()), MeshSpec(0.5, 0.5, 1.0, 2), ghost_facets=True)
+    V = fem.functionspace(cm.mesh, ("Lagrange", 2, (2,)))
+    with pytest.raises(ValueError, match="DG1"):
+        PeriodicDGAdvection(cm, fem.functionspace(cm.mesh, ("DG", 0)), fem.Function(V))
+    S = fem.functionspace(cm.mesh, ("DG", 1))
+    with pytest.raises(ValueError, match="cfl"):
+        PeriodicDGAdvection(cm, S, fem.Function(V), cfl=0.0)
+    adv = PeriodicDGAdvection(cm, S, fem.Function(V))
+    with pytest.raises(ValueError, match="step"):
+        adv.advect([fem.Function(S)], -1.0)
+    assert adv.advect([fem.Function(S)], 1.0) == 0  # no flow: nothing to do
+    adv.destroy()
+
+
+# --------------------------------------------------------------------------------------
+# mesh motion
+@pytest.fixture(scope="module")
+def motion():
+    cm = mesh_cell(two_fibre_cell(d_cl=0.01), COARSE)
+    m = ContactPathMotion(cm)
+    yield m
+    m.destroy()
+
+
+def _surface_radius_error(m, theta):
+    """Largest distance of the fibre-surface geometry nodes from their circles."""
+    import dolfinx
+
+    from micro.mesh import FIBRE_TAG0
+
+    msh, x = m.cm.mesh, m.cm.mesh.geometry.x[:, :2]
+    f1 = m.cm.cell.fibres[0]
+    worst = 0.0
+    for k, centre in ((0, np.array([f1.x, f1.y])), (1, m.centre(theta))):
+        facets = m.cm.facet_tags.find(FIBRE_TAG0 + k)
+        nodes = np.unique(np.asarray(dolfinx.mesh.entities_to_geometry(msh, 1, facets)).ravel())
+        if nodes.size:
+            worst = max(worst, float(np.abs(np.hypot(*(x[nodes] - centre).T) - m.cm.cell.fibres[k].r).max()))
+    return worst
+
+
+def test_mesh_motion_keeps_the_fibres_round_and_comes_back_exactly(motion):
+    m = motion
+    x0 = m.cm.mesh.geometry.x.copy()
+    th = math.asin(-0.3 / m.R)
+    dD = m.move_to(th)
+    assert np.abs(dD).max() > 0.2  # fibre 2 has moved by 0.3 µm
+    # both surfaces are on their circles (fibre 2's round its new centre)
+    assert _surface_radius_error(m, th) < 1e-9
+    lo, hi = m.area_ratio
+    assert 0.8 < lo <= hi < 1.25
+    # the contact region is turned rigidly with the contact: fibre-surface nodes within
+    # 20° of it on either fibre sit where the rotation about fibre 1's centre puts them
+    import dolfinx
+
+    from micro.mesh import FIBRE_TAG0
+
+    x = m.cm.mesh.geometry.x[:, :2]
+    c1, n = m.c1, m.arm / m.R
+    ct, st = math.cos(th), math.sin(th)
+    rot = np.array([[ct, st], [-st, ct]])  # clockwise by θ
+    checked = 0
+    for k, centre, direction in ((0, c1, n), (1, m.c2_ref, -n)):
+        nodes = np.unique(np.asarray(dolfinx.mesh.entities_to_geometry(
+            m.cm.mesh, 1, m.cm.facet_tags.find(FIBRE_TAG0 + k))).ravel())
+        rel = x0[nodes, :2] - centre
+        near = nodes[(rel @ direction) / np.hypot(*rel.T) > math.cos(math.radians(20.0)) + 1e-9]
+        np.testing.assert_allclose(x[near], c1 + (x0[near, :2] - c1) @ rot.T, atol=1e-12)
+        checked += near.size
+    assert m.comm.allreduce(checked, op=MPI.SUM) > 10
+    # periodic: nodes on the west side move as their east partners
+    Lx = m.cm.cell.Lx
+    w = np.nonzero(np.abs(x0[:, 0]) < 1e-9)[0]
+    e = np.nonzero(np.abs(x0[:, 0] - Lx) < 1e-9)[0]
+    if w.size and e.size:
+        from scipy.spatial import cKDTree
+
+        dist, k = cKDTree(x0[e, :2] - [Lx, 0.0]).query(x0[w, :2])
+        ok = dist < 1e-9
+        np.testing.assert_allclose((x - x0[:, :2])[w[ok]], (x - x0[:, :2])[e[k[ok]]], atol=1e-12)
+    m.move_to(0.0)
+    assert np.array_equal(m.cm.mesh.geometry.x, x0)
+    m.move_to(th)
+    m.restore()
+    assert np.array_equal(m.cm.mesh.geometry.x, x0)
+
+
+def test_mesh_motion_refuses_a_crushed_mesh_and_a_straight_one():
+    cm = mesh_cell(two_fibre_cell(d_cl=0.01), COARSE)
+    m = ContactPathMotion(cm, min_area_ratio=0.95)
+    x0 = cm.mesh.geometry.x.copy()
+    with pytest.raises(MeshMotionError, match="contact angle"):
+        m.move_to(math.asin(-1.0 / m.R))
+    assert np.array_equal(cm.mesh.geometry.x, x0)  # nothing moved
+    m.destroy()
+    with pytest.raises(ValueError, match="order 2"):
+        ContactPathMotion(mesh_cell(two_fibre_cell(d_cl=0.01), MeshSpec(0.2, 0.02, 0.5, order=1)))
+    with pytest.raises(ValueError, match="blend"):
+        ContactPathMotion(cm, blend=(60.0, 20.0))
+
+
+# --------------------------------------------------------------------------------------
+# the transient on the moving path
+def _moving(rate, comm=None, n_steps=4, offset=0.1, **kw):
+    m = TwoFibreModel(TwoFibreSetup(start_offset=offset), law="maxwell", mesh=COARSE, analysis="transient",
+                      n_steps=n_steps, path="moving", comm=comm, **kw)
+    r = m.run([rate], show_progress=False)
+    m.close()
+    return r
+
+
+def test_moving_path_keeps_the_drag_and_balances(transient_aligned_coarse):
+    r = _moving(1000.0)
+    a = transient_aligned_coarse
+    # the path's geometry changes the drag at alignment by well under 1 % (0.1 µm slide)
+    assert r.F_x_FM[0] == pytest.approx(a.F_x_FM[0], rel=5e-3)
+    # the memory of the converging gap pulls fibre 2 on: a suction of the order of the drag
+    assert -1.0 < r.F_y_FM[0] / r.F_x_FM[0] < -0.2
+    # and the contact carries it: the balances still hold, friction on the larger load
+    assert r.F_y_FF[0] == pytest.approx(0.2 - r.F_y_FM[0], rel=1e-12)
+    assert r.F_x_FF[0] == pytest.approx(0.05 * r.F_y_FF[0], rel=1e-12)
+    np.testing.assert_allclose(r.F_x, r.F_x_FM + r.F_x_FF, rtol=1e-6)
+    np.testing.assert_allclose(r.F_N_check, 0.2, rtol=1e-6)
+    info = r.provenance["moving_path"]["1000"]
+    assert info["advection_substeps"] > 0 and 0.9 < info["area_ratio"][0] <= info["area_ratio"][1] < 1.1
+    assert r.provenance["path"] == "moving"
+
+
+@pytest.fixture(scope="module")
+def transient_aligned_coarse():
+    m = TwoFibreModel(TwoFibreSetup(start_offset=0.1), law="maxwell", mesh=COARSE, analysis="transient", n_steps=4)
+    r = m.run([1000.0], show_progress=False)
+    m.close()
+    return r
+
+
+def test_moving_path_of_a_relaxed_melt_is_the_quasi_steady_answer():
+    """At 0.01 1/s the slide takes 2 s, thousands of relaxation times: the memory is gone
+    by alignment, the lift with it, and the drag is the viscous one."""
+    r = _moving(0.01)
+    q = TwoFibreModel(TwoFibreSetup(start_offset=0.1), law="maxwell", mesh=COARSE).run([0.01], show_progress=False)
+    assert r.F_x_FM[0] == pytest.approx(q.F_x_FM[0], rel=1e-4)
+    assert abs(r.F_y_FM[0]) < 1e-4 * r.F_x_FM[0]
+
+
+def test_moving_path_the_same_on_every_rank_split():
+    w = _moving(1000.0, MPI.COMM_WORLD, n_steps=3)
+    s = _moving(1000.0, MPI.COMM_SELF, n_steps=3)
+    for k in ("F_x_FM", "F_y_FM", "F_x", "F_N_check"):
+        np.testing.assert_allclose(getattr(w, k), getattr(s, k), rtol=1e-9, err_msg=k)
+
+
+def test_moving_path_bad_input():
+    with pytest.raises(ValueError, match="path"):
+        TwoFibreModel(path="sideways", analysis="transient")
+    with pytest.raises(ValueError, match="transient"):
+        TwoFibreModel(path="moving")
+    with pytest.raises(ValueError, match="cfl"):
+        TwoFibreModel(path="moving", analysis="transient", cfl=2.0)
+    with pytest.raises(ValueError, match="order 2"):
+        TwoFibreModel(path="moving", analysis="transient", mesh=MeshSpec(0.2, 0.02, 0.5, order=1))
