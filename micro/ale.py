@@ -237,16 +237,16 @@ class ContactPathMotion:
         idx, vals = self.surface_displacement(theta)
         return self._extend(idx, vals, f"mesh motion at contact angle {theta:.4g} rad")[self._w_of_v]
 
-    def move_to(self, theta: float) -> np.ndarray:
-        """Move the mesh to contact angle ``theta`` (rad). Returns the change of every
-        local velocity node's position since the last configuration (µm, (n, 2)): divided
-        by the step's time it is the mesh velocity w.
+    def move_to(self, theta: float, D: np.ndarray | None = None) -> np.ndarray:
+        """Move the mesh to contact angle ``theta`` (rad); ``D``, if given, is its
+        :meth:`displacement`, computed already. Returns the change of every local
+        velocity node's position since the last configuration (µm, (n, 2)).
 
         Raises:
             MeshMotionError: a cell's area would fall below ``min_area_ratio`` of its
                 reference (or rise above its inverse), on every rank.
         """
-        D = self.displacement(theta)
+        D = self.displacement(theta) if D is None else D
         x = self.x_ref.copy()
         x[self._node_of_v, :2] += D
         q = self._areas(x) / self._area_ref

@@ -367,3 +367,22 @@ class MultiModeMaxwell(MeltLaw):
         a = np.exp(-dt / lam)
         b = -np.expm1(-dt / lam)
         return a, b
+
+    def step_coefficients_linear(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Coefficients of the update over a step ``dt`` (s) for a rate that varies
+        linearly over the step (second order in dt for a smooth D(t)):
+
+        τ_i^{n+1} = a_i τ_i^n + 2 η_i (b1_i D^{n+1} + b0_i D^n),
+
+        a_i = exp(−x), b1_i = 1 − (1 − a_i)/x, b0_i = (1 − a_i)/x − a_i, x = dt/λ_i: the
+        exact solution of the mode equation for that D. b0 + b1 = 1 − a, so for a constant
+        D it is :meth:`step_coefficients`' update; for dt ≫ λ_i it tends to the viscous
+        limit, for dt ≪ λ_i to the trapezoidal rule.
+        """
+        dt = float(check_positive("dt", dt))
+        x = dt / np.asarray(self.lam)
+        a = np.exp(-x)
+        one_minus_a = -np.expm1(-x)
+        small = x < 1e-4  # (1 − e^−x)/x by its series where the quotient loses digits
+        q = np.where(small, 1.0 - x / 2.0 + x * x / 6.0, one_minus_a / np.where(small, 1.0, x))
+        return a, 1.0 - q, q - a

@@ -227,7 +227,12 @@ class MeltForms:
 
     def set_time_step(self, dt: float) -> None:
         """Set the Maxwell step coefficients for a step of ``dt`` (s)."""
-        a, b = self.law.step_coefficients(dt)
+        self.set_step(*self.law.step_coefficients(dt))
+
+    def set_step(self, a, b) -> None:
+        """Set the mode coefficients directly: the step's history is Σ a_i τ_i, its
+        viscosity η_s + Σ b_i η_i, and :meth:`update_history` makes τ_i ← a_i τ_i +
+        b_i 2 η_i D(u) (a scheme of its own, e.g. the moving two-fibre path's)."""
         for m, ai, bi in zip(self.modes, a, b):
             m["a"].value = ai
             m["b"].value = bi

@@ -355,38 +355,64 @@ class TwoFibreModel:
 
     def _moving_path_forces(self, solver, rate, v):
         """Step 2 in time on the moving path: fibre 2 slides along its contact circle
-        from ``start_offset`` left of alignment to alignment at v in x, ``n_steps``
-        implicit steps on an ALE mesh (:mod:`micro.ale`), the mode stresses carried by
-        the velocity relative to the mesh (:mod:`micro.advection`) between the steps
-        (first-order splitting). Melt forces at alignment, where the mesh is the
-        reference (aligned) one again."""
+        from ``start_offset`` left of alignment to alignment at v in x, in ``n_steps``
+        steps on an ALE mesh (:mod:`micro.ale`). Melt forces at alignment, where the mesh
+        is the reference (aligned) one again.
+
+        Each mode is integrated along the melt's paths, second order in the step:
+        τ^{n+1} = h^n(departure point) + b1 · 2η D^{n+1}, with the history
+        h^n = a τ^n + b0 · 2η D^n (the exact update for a rate linear over the step,
+        :meth:`~micro.melt.MultiModeMaxwell.step_coefficients_linear`; the first step,
+        from rest to the impulsive start, takes the constant-rate one). h^n is carried to
+        the departure points by the velocity relative to the mesh (:mod:`micro.advection`)
+        on the mesh half-way through the step, with the velocity extrapolated there
+        (1.5 u^n − 0.5 u^{n−1}, nodal values, which is what an ALE node carries)."""
         st = self.setup
         motion, adv = self._path_tools()
         fm = solver.forms
+        law = self.law
         h_f = motion.R
         t_s = st.start_offset / v
-        dt = t_s / self.n_steps
+        n = self.n_steps
+        dt = t_s / n
+        a, b = law.step_coefficients(dt)
+        _, b1, b0 = law.step_coefficients_linear(dt)
+        ones = np.ones_like(a)
         solver.reset()
-        fm.set_time_step(dt)
+
+        def theta(k):  # contact angle at t_k (alignment exactly at the end)
+            return math.asin((-st.start_offset + v * k * dt) / h_f) if k < n else 0.0
+
         w_of_v = self._w_of_v
-        u_prev = None
+        u_old = u_now = None
         lo, hi, nsub = 1.0, 1.0, 0
+        modes = [m["tau"] for m in fm.modes]
         try:
-            for j in range(self.n_steps):
-                x_c = -st.start_offset + v * (j + 1) * dt if j < self.n_steps - 1 else 0.0
-                th = math.asin(x_c / h_f)
-                dD = motion.move_to(th)
+            for j in range(n):  # the solve at t_{j+1}
+                th = theta(j + 1)
+                if j == 0:
+                    motion.move_to(th)
+                    fm.set_step(a, b)
+                else:
+                    D_old = motion.D.copy()
+                    D_new = motion.displacement(th)
+                    motion.move_to(math.asin(0.5 * (math.sin(theta(j)) + math.sin(th))))
+                    lo, hi = min(lo, motion.area_ratio[0]), max(hi, motion.area_ratio[1])
+                    u_mid = u_now if u_old is None else 1.5 * u_now - 0.5 * u_old
+                    self._beta.x.array[:] = (u_mid - (D_new - D_old) / dt).ravel()
+                    nsub += adv.advect(modes, dt)
+                    motion.move_to(th, D=D_new)
+                    fm.set_step(ones, b1)
                 lo, hi = min(lo, motion.area_ratio[0]), max(hi, motion.area_ratio[1])
                 solver.geometry_changed()
-                if u_prev is not None:
-                    self._beta.x.array[:] = (u_prev - dD / dt).ravel()
-                    nsub += adv.advect([m["tau"] for m in fm.modes], dt)
                 U = np.array([[0.0, 0.0], [v, -v * math.tan(th)]])
-                solver.solve(U, case=f"two-fibre moving path at {rate:g} 1/s, step {j + 1}/{self.n_steps}")
+                solver.solve(U, case=f"two-fibre moving path at {rate:g} 1/s, step {j + 1}/{n}")
                 with solver.x.localForm() as lf:
-                    u_prev = np.asarray(lf.array)[w_of_v].copy()
-                if j < self.n_steps - 1:
-                    fm.update_history()
+                    u_old, u_now = (u_now if j > 0 else None), np.asarray(lf.array)[w_of_v].copy()
+                if j < n - 1:
+                    fm.update_history()  # τ^{j+1}, with the coefficients of this step
+                    fm.set_step(a, b0)
+                    fm.update_history()  # the history h^{j+1} = a τ^{j+1} + b0 2η D^{j+1}
             out = self._final_forces(solver, U)
         finally:
             motion.restore()

@@ -73,6 +73,27 @@ def test_maxwell_step_coefficients_stable_for_any_step(ratio):
         law.step_coefficients(0.0)
 
 
+@pytest.mark.parametrize("ratio", [1e-7, 1e-5, 1e-4 * 0.999, 1e-4 * 1.001, 0.3, 1.0, 30.0, 1e6])
+def test_maxwell_linear_rate_step_is_the_exact_update(ratio):
+    """τ' = (2ηD − τ)/λ with D linear over the step: the coefficients give the exact
+    solution, for steps far below to far above λ (across the series branch at 1e-4)."""
+    from scipy.integrate import quad
+
+    lam, eta = 1e-5, 10.0
+    law = MultiModeMaxwell(G=(eta / lam,), lam=(lam,))
+    dt = ratio * lam
+    a, b1, b0 = law.step_coefficients_linear(dt)
+    tau0, D0, D1 = 0.7, 0.2, -1.3
+    D = lambda s: D0 + (D1 - D0) * s / dt  # noqa: E731
+    # the memory integral, in the time r = dt − s before the step's end (e^−50 beyond 50 λ)
+    exact = tau0 * np.exp(-dt / lam) + quad(lambda r: np.exp(-r / lam) / lam * 2 * eta * D(dt - r), 0.0,
+                                            min(dt, 50 * lam), epsabs=0.0, epsrel=1e-13, limit=200)[0]
+    got = a[0] * tau0 + 2 * eta * (b1[0] * D1 + b0[0] * D0)
+    assert got == pytest.approx(exact, rel=1e-9, abs=1e-12 * eta)
+    assert b0[0] + b1[0] == pytest.approx(law.step_coefficients(dt)[1][0], rel=1e-12)
+    assert 0.0 <= b0[0] and 0.0 <= b1[0] <= 1.0
+
+
 def test_parameters_are_plain_data():
     p = MultiModeMaxwell.from_viscosities([1.0, 2.0], [1e-3, 1e-2]).parameters()
     assert p["kind"] == "maxwell" and isinstance(p["G"], list)

@@ -18,6 +18,7 @@ import ufl  # noqa: E402
 from dolfinx import fem  # noqa: E402
 
 from micro.advection import PeriodicDGAdvection  # noqa: E402
+from micro.calibration import peek_380C  # noqa: E402
 from micro.ale import ContactPathMotion, MeshMotionError  # noqa: E402
 from micro.geometry import PeriodicCell, two_fibre_cell  # noqa: E402
 from micro.mesh import MeshSpec, mesh_cell  # noqa: E402
@@ -192,7 +193,7 @@ def test_moving_path_keeps_the_drag_and_balances(transient_aligned_coarse):
     # the path's geometry changes the drag at alignment by well under 1 % (0.1 µm slide)
     assert r.F_x_FM[0] == pytest.approx(a.F_x_FM[0], rel=5e-3)
     # the memory of the converging gap pulls fibre 2 on: a suction of the order of the drag
-    assert -1.0 < r.F_y_FM[0] / r.F_x_FM[0] < -0.2
+    assert -1.0 < r.F_y_FM[0] / r.F_x_FM[0] < -0.3
     # and the contact carries it: the balances still hold, friction on the larger load
     assert r.F_y_FF[0] == pytest.approx(0.2 - r.F_y_FM[0], rel=1e-12)
     assert r.F_x_FF[0] == pytest.approx(0.05 * r.F_y_FF[0], rel=1e-12)
@@ -211,13 +212,22 @@ def transient_aligned_coarse():
     return r
 
 
+def test_moving_path_converges_at_second_order_in_the_steps():
+    lifts = [_moving(1000.0, n_steps=n).F_y_FM[0] for n in (4, 8, 16)]
+    d = np.abs(np.diff(lifts))
+    assert d[0] / d[1] > 3.2  # observed order above 1.7
+    assert d[1] < 0.01 * abs(lifts[-1])
+
+
 def test_moving_path_of_a_relaxed_melt_is_the_quasi_steady_answer():
-    """At 0.01 1/s the slide takes 2 s, thousands of relaxation times: the memory is gone
-    by alignment, the lift with it, and the drag is the viscous one."""
+    """At 0.01 1/s the slide takes t_s = 2 s, hundreds of the longest relaxation time: the
+    drag is the viscous one, and what is left of the lift is the retarded-motion lag
+    τ ≈ 2η(D − λ dD/dt), of the order of the path's Deborah number λ_max/t_s or less."""
     r = _moving(0.01)
     q = TwoFibreModel(TwoFibreSetup(start_offset=0.1), law="maxwell", mesh=COARSE).run([0.01], show_progress=False)
     assert r.F_x_FM[0] == pytest.approx(q.F_x_FM[0], rel=1e-4)
-    assert abs(r.F_y_FM[0]) < 1e-4 * r.F_x_FM[0]
+    t_s = 0.1 / (0.01 * r.setup.h_f)
+    assert abs(r.F_y_FM[0]) < max(peek_380C("maxwell").lam) / t_s * r.F_x_FM[0]
 
 
 def test_moving_path_the_same_on_every_rank_split():
