@@ -171,26 +171,47 @@ def two_fibre() -> str:
         L += ["", f"Peak memory (1 rank, whole process): {speed['peak_rss_mb']:.0f} MB. "
               f"The paper: {speed['paper_per_rate']} per rate.", ""]
     mp = load("two_fibre_moving_path")
-    if mp:
-        L += ["## Experiment: the transient on the moving path", "",
-              "`.venv/bin/python bench/two_fibre_moving_path.py` → `bench/results/two_fibre_moving_path.json` "
-              "(serial; not part of the library). Fibre 2 slides along its contact circle from `start_offset` to "
-              "alignment on an ALE mesh, the Maxwell mode stresses advected by the velocity relative to the mesh "
-              "(upwind DG). Melt force on fibre 2 at alignment, against the library's transient on the aligned "
-              "configuration with the same mesh and steps. Mesh scale s as in the ladder above. "
-              f"For scale: F_N = {mp['F_N_uN']:g} µN.", "",
-              "| rate (1/s) | start_offset (µm) | s | cells | steps | F_x,FM (µN) | moving / aligned F_x,FM | "
-              "lift F_y,FM (µN) | lift / drag | cell area change | wall (s) |",
+    if mp and "steps_study" in mp:
+        L += ["## The transient on the moving path", "",
+              "`.venv/bin/python bench/two_fibre_moving_path.py` → `bench/results/two_fibre_moving_path.json`. "
+              "`TwoFibreModel(analysis=\"transient\", path=\"moving\")`: fibre 2 slides along its contact circle "
+              "from `start_offset` to alignment on an ALE mesh, the Maxwell mode stresses carried along the melt's "
+              "paths (second order in the step). Melt force on fibre 2 at alignment; the aligned transient on the "
+              f"same mesh and steps for comparison. For scale: F_N = {mp['F_N_uN']:g} µN.", "",
+              "### Steps (default mesh)", "",
+              "Error of the lift F_y,FM against the Richardson extrapolation (second order) of the two finest; "
+              "p the observed order between successive doublings.", "",
+              "| rate (1/s) | start_offset (µm) | steps | F_x,FM (µN) | moving / aligned F_x,FM | lift F_y,FM (µN) "
+              "| lift / drag | lift error | p | wall (s) |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+        for st in mp["steps_study"]:
+            ps = [None] + [None] + list(st["lift_orders"])
+            for k, c in enumerate(st["cases"]):
+                p = f"{ps[k]:.2f}" if k < len(ps) and ps[k] is not None else ""
+                L.append(f"| {c['rate']:g} | {c['start_offset_um']:g} | {c['n_steps']} | {c['F_x_FM']:.5g} | "
+                         f"{c['F_x_over_aligned']:.5f} | {c['F_y_FM']:.5g} | {c['lift_over_drag']:.4f} | "
+                         f"{st['lift_error'][k]:.2e} | {p} | {c['wall_s']:.1f} |")
+            L.append(f"| | | → ∞ | {st['drag_extrapolated']:.5g} | | {st['lift_extrapolated']:.5g} | "
+                     f"{st['lift_over_drag_extrapolated']:.4f} | | | |")
+        L += ["", "### Mesh (1000 1/s)", "",
+              "| start_offset (µm) | steps | scale s | cells | F_x,FM (µN) | lift F_y,FM (µN) | lift / drag | "
+              "lift error vs finest | drag error vs finest | cell area change | wall (s) |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]
-        for c in mp["cases"]:
-            L.append(f"| {c['rate']:g} | {c['start_offset_um']:g} | {c['scale']:g} | {c['cells']} | {c['n_steps']} | "
-                     f"{c['F_x_FM']:.4g} | {c['F_x_over_aligned']:.4f} | {c['F_y_FM']:.4g} | "
-                     f"{c['lift_over_drag']:.3f} | {c['cell_area_change'][0]:.2f}–{c['cell_area_change'][1]:.2f} | "
-                     f"{c['wall_s']:.1f} |")
-        w = mp["without_advection"]
-        L += ["", f"Without the relative advection (the stresses carried by the mesh, an arbitrary frame), the lift "
-              f"at {w['rate']:g} 1/s, offset {w['start_offset_um']:g} µm, s = {w['scale']:g}, {w['n_steps']} steps is "
-              f"{w['lift_over_drag']:.3f} × the drag: the advection is what sets the lift.", ""]
+        for ms in mp["mesh_study"]:
+            for k, c in enumerate(ms["cases"]):
+                L.append(f"| {c['start_offset_um']:g} | {c['n_steps']} | {c['scale']:g} | {c['cells']} | "
+                         f"{c['F_x_FM']:.5g} | {c['F_y_FM']:.5g} | {c['lift_over_drag']:.4f} | "
+                         f"{ms['lift_error_vs_finest'][k]:.1e} | {ms['drag_error_vs_finest'][k]:.1e} | "
+                         f"{c['area_ratio'][0]:.3f}–{c['area_ratio'][1]:.3f} | {c['wall_s']:.1f} |")
+        sw = mp["sweep"]
+        L += ["", "### Sweep", "", f"The {len(sw['rates'])} default rates at {sw['n_steps']} steps, start_offset "
+              f"{sw['start_offset_um']:g} µm, default mesh ({sw['cells']} cells): **{sw['wall_s']:.0f} s** on one "
+              f"rank. Peak memory of the whole bench run: {mp['peak_rss_mb']:.0f} MB.", "",
+              "| rate (1/s) | F_x (µN) | F_x,FM (µN) | lift F_y,FM (µN) | lift / drag | η_TwoFibre (Pa·s) |",
+              "|---|---|---|---|---|---|"]
+        for g, fx, fm, fy, eta in zip(sw["rates"], sw["F_x"], sw["F_x_FM"], sw["F_y_FM"], sw["eta"]):
+            L.append(f"| {g:.3g} | {fx:.5g} | {fm:.5g} | {fy:.4g} | {fy / fm:.3g} | {eta:.5g} |")
+        L.append("")
     return "\n".join(L)
 
 

@@ -57,6 +57,19 @@ def plot_melt_checks(summary: dict, path) -> Path:
     return Path(path)
 
 
+def _sign_note(g, F) -> str:
+    """' (negative)', ' (negative from X 1/s)' or '' for a force plotted as |F|."""
+    neg = np.asarray(F) < 0
+    if neg.all():
+        return " (negative)"
+    if neg.any():
+        first = int(np.argmax(neg))
+        if neg[first:].all():
+            return f" (negative from {g[first]:g} 1/s)"
+        return " (sign varies)"
+    return ""
+
+
 def plot_two_fibre(results: dict, path, path_curves: dict | None = None) -> Path:
     """Fig. 6 (a-d) and 7 (a, b) equivalents from two-fibre results.
 
@@ -82,7 +95,7 @@ def plot_two_fibre(results: dict, path, path_curves: dict | None = None) -> Path
             b.loglog(g, r.eta, st, color=col, ms=4, label=name)
         if name in ("friction",) or name not in styles:
             c.loglog(g, np.maximum(np.abs(r.F_y_FM), 1e-30), st, color=col, ms=4, mfc="none",
-                     label=f"|F_y,FM| {name}" + (" (negative)" if np.all(r.F_y_FM < 0) else ""))
+                     label=f"|F_y,FM| {name}" + _sign_note(g, r.F_y_FM))
             c.loglog(g, r.F_y_FF, st, color=col, ms=4, label=f"F_y,FF {name}")
             d.loglog(g, r.F_x_FM, st, color=col, ms=4, mfc="none", label=f"F_x,FM {name}")
             d.loglog(g, r.F_x_FF, st, color=col, ms=4, label=f"F_x,FF {name}")

@@ -410,15 +410,22 @@ class TwoFibreModel:
                 with solver.x.localForm() as lf:
                     u_old, u_now = (u_now if j > 0 else None), np.asarray(lf.array)[w_of_v].copy()
                 if j < n - 1:
-                    fm.update_history()  # τ^{j+1}, with the coefficients of this step
-                    fm.set_step(a, b0)
-                    fm.update_history()  # the history h^{j+1} = a τ^{j+1} + b0 2η D^{j+1}
+                    self._mode_history(fm, a, b0, b0 + b1)
             out = self._final_forces(solver, U)
         finally:
             motion.restore()
             solver.geometry_changed()
         self.path_info[rate] = {"area_ratio": [lo, hi], "advection_substeps": nsub}
         return out
+
+    @staticmethod
+    def _mode_history(fm, a, b0, b) -> None:
+        """After a step of the moving path: the mode stresses τ^{n+1} with the step's own
+        coefficients, then the history h^{n+1} = a τ^{n+1} + b0 2η D^{n+1} that the next
+        step carries along the paths (``b`` = b0 + b1 is for a variant with more terms)."""
+        fm.update_history()
+        fm.set_step(a, b0)
+        fm.update_history()
 
     def run(self, rates=DEFAULT_RATES, *, friction: str | None = None, show_progress: bool = True) -> TwoFibreResult:
         """The sweep over ``rates`` (1/s); ``friction`` overrides the setup's

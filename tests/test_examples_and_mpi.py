@@ -72,14 +72,18 @@ def test_two_fibre_example_same_numbers_on_two_ranks(tmp_path, mpiexec):
     assert "Cross" in p.stdout
     r1, r2 = _load_two_fibre(tmp_path / "n1"), _load_two_fibre(tmp_path / "n2")
     assert set(r1) == set(r2) == {"two_fibre_friction", "two_fibre_spring", "two_fibre_transient", "two_fibre_no_polymer",
-                                  "two_fibre_Cross_melt"}
+                                  "two_fibre_Cross_melt", "two_fibre_moving_path"}
     for name in r1:
         if name != "two_fibre_no_polymer":  # no FE without polymer
             assert r2[name].provenance["mpi_ranks"] == 2
         for k in ("F_x", "F_x_FM", "F_x_FF", "F_y_FF", "F_N_check", "eta"):
             np.testing.assert_allclose(getattr(r2[name], k), getattr(r1[name], k), rtol=1e-9, err_msg=f"{name}.{k}")
-        # the lift is the mesh-asymmetry residual (1e-6 of the drag): equal to that level
-        np.testing.assert_allclose(r2[name].F_y_FM, r1[name].F_y_FM, atol=1e-6 * np.abs(r1[name].F_x_FM).max() + 1e-300)
+        # the lift on the aligned configuration is the mesh-asymmetry residual (1e-6 of the
+        # drag): equal to that level; on the moving path it is real, and equal as the rest
+        np.testing.assert_allclose(r2[name].F_y_FM, r1[name].F_y_FM, atol=1e-6 * np.abs(r1[name].F_x_FM).max() + 1e-300,
+                                   rtol=1e-9 if name == "two_fibre_moving_path" else 0.0)
+    mp = r1["two_fibre_moving_path"]
+    assert np.all(mp.F_y_FM[mp.gamma_dot >= 100] < 0)  # the suction of the moving path
 
 
 @pytest.mark.mpi
