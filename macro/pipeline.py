@@ -121,13 +121,17 @@ def _two_fibre(scene: Scene, law, cache: Path, comm, progress: bool) -> tuple[di
     try:
         for variant in c["variants"]:
             friction = "spring" if variant == "spring" else "coulomb"
-            analysis = "transient" if variant == "transient" else "quasi-steady"
+            analysis = "transient" if variant in ("transient", "moving-path") else "quasi-steady"
+            fibre_path = "moving" if variant == "moving-path" else "aligned"
             if not c["polymer"] and analysis == "transient":
                 continue  # without melt there is nothing in time to follow
             setup = TwoFibreSetup(**{**asdict(base), "friction": friction})
-            key = _digest({"two_fibre": asdict(setup), "law": law.parameters() if c["polymer"] else None,
-                           "mesh": asdict(mesh) if c["polymer"] else None, "analysis": analysis,
-                           "n_steps": c["n_steps"] if analysis == "transient" else 0})
+            key_in = {"two_fibre": asdict(setup), "law": law.parameters() if c["polymer"] else None,
+                      "mesh": asdict(mesh) if c["polymer"] else None, "analysis": analysis,
+                      "n_steps": c["n_steps"] if analysis == "transient" else 0}
+            if fibre_path == "moving":  # (the aligned runs keep their cache keys)
+                key_in["path"] = fibre_path
+            key = _digest(key_in)
             path = cache / "two_fibre" / f"{variant}_{key}.h5"
             old = None
             if path.is_file():
@@ -139,10 +143,10 @@ def _two_fibre(scene: Scene, law, cache: Path, comm, progress: bool) -> tuple[di
                 old = comm.bcast(old if rank0 else None, root=0)
             todo = missing_rates(old, rates)
             if todo.size:
-                mkey = (analysis,)
+                mkey = (analysis, fibre_path)
                 if mkey not in models:
                     models[mkey] = TwoFibreModel(base, law=law, mesh=mesh, analysis=analysis, n_steps=c["n_steps"],
-                                                 comm=comm)
+                                                 path=fibre_path, comm=comm)
                 for chunk in np.array_split(todo, max(1, int(np.ceil(todo.size / 4)))):  # saved every few rates
                     new = models[mkey].run(chunk, friction=friction, show_progress=progress)
                     new.provenance["inputs_key"] = key

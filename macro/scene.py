@@ -92,7 +92,7 @@ SCHEMA: dict = {
         "polymer": ("bool", True, None),
         "mesh": ("choice", "coarse", ("coarse", "default")),
         "rates": ("rates", "paper", None),
-        "variants": ("choices", ["friction", "spring"], ("friction", "spring", "transient")),
+        "variants": ("choices", ["friction", "spring"], ("friction", "spring", "transient", "moving-path")),
         "F_N": ("float0", 0.2, None),
         "mu_f": ("float0", 0.05, None),
         "d_cl": ("float+", 0.01, None),

@@ -53,14 +53,17 @@ class PeriodicDGAdvection:
             before each :meth:`advect`.
         cfl: the largest Courant number of a sub-step (|β| × sub-step / shortest edge
             of the cell, per cell).
+        max_substeps: a step that would need more sub-steps raises FloatingPointError
+            instead of running on (a velocity that has run away).
     """
 
-    def __init__(self, cm, S, beta, *, cfl: float = 0.2):
+    def __init__(self, cm, S, beta, *, cfl: float = 0.2, max_substeps: int = 10_000):
         global _count
         _count += 1
         if not (0.0 < cfl <= 1.0):
             raise ValueError(f"cfl must lie in (0, 1], got {cfl!r}")
         self.cm, self.S, self.beta, self.cfl = cm, S, beta, float(cfl)
+        self.max_substeps = int(max_substeps)
         msh = cm.mesh
         self.comm = msh.comm
         cell = cm.cell
@@ -196,6 +199,10 @@ class PeriodicDGAdvection:
         if not math.isfinite(c):
             raise FloatingPointError("advection: the relative velocity is not finite")
         nsub = max(1, math.ceil(c / self.cfl))
+        if nsub > self.max_substeps:
+            raise FloatingPointError(f"advection: a Courant number of {c:.3g} over the step {dt:.3g} s would need "
+                                     f"{nsub} sub-steps (more than {self.max_substeps}): the relative velocity has "
+                                     "run away")
         h = dt / nsub
         for A, form in [(self._M, self._M_form), (self._K, self._K_form)] + list(zip(self._Ks, self._side_forms)):
             A.zeroEntries()

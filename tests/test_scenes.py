@@ -241,3 +241,18 @@ def test_default_scene_runs_and_a_second_run_computes_nothing(tmp_path):
     assert again.returncode == 0, again.stderr
     rep = (tmp_path / "again" / "report.md").read_text()
     assert "loaded whole from the cache [0, 1, 2, 3, 4]" in rep and "7 rates computed" not in rep
+
+
+def test_two_fibre_stage_runs_the_moving_path_variant_with_its_own_cache(tmp_path):
+    from macro.pipeline import _melt_law, _two_fibre
+
+    sc = parse_scene('name = "mp"\n[two_fibre]\nmesh = "coarse"\nrates = [100.0]\n'
+                     'variants = ["transient", "moving-path"]\nn_steps = 3\n')
+    out, info = _two_fibre(sc, _melt_law(sc)[0], tmp_path, None, False)
+    assert info["moving-path"]["cache"] != info["transient"]["cache"]
+    assert out["moving-path"].provenance["path"] == "moving" and out["transient"].provenance["path"] == "aligned"
+    assert out["moving-path"].F_y_FM[0] < -0.1 * out["moving-path"].F_x_FM[0]  # the moving path's suction
+    assert abs(out["transient"].F_y_FM[0]) < 1e-4 * out["transient"].F_x_FM[0]  # none on the aligned path
+    again, info2 = _two_fibre(sc, _melt_law(sc)[0], tmp_path, None, False)
+    assert info2["moving-path"]["rates_cached"] == 1 and info2["moving-path"]["rates_computed"] == 0
+    np.testing.assert_array_equal(again["moving-path"].F_y_FM, out["moving-path"].F_y_FM)
