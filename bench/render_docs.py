@@ -212,6 +212,26 @@ def two_fibre() -> str:
         for g, fx, fm, fy, eta in zip(sw["rates"], sw["F_x"], sw["F_x_FM"], sw["F_y_FM"], sw["eta"]):
             L.append(f"| {g:.3g} | {fx:.5g} | {fm:.5g} | {fy:.4g} | {fy / fm:.3g} | {eta:.5g} |")
         L.append("")
+    ob = load("two_fibre_objective_modes")
+    if ob:
+        L += ["## Experiment: upper-convected modes on the moving path", "",
+              "`.venv/bin/python bench/two_fibre_objective_modes.py` → `bench/results/two_fibre_objective_modes.json` "
+              "(serial; not in the library). The same moving path, each mode upper-convected (τ_i + λ_i τ_i^∇ = "
+              "2η_i D). Implicit stretching: the step's part in the momentum balance with the stress lagged (first "
+              "order in the step); explicit: all of it in the carried history. Lift F_y,FM on fibre 2 held in contact "
+              "at alignment, before any lift-off; the linear modes' lift on the same mesh and steps beside it. "
+              f"F_N = {ob['F_N_uN']:g} µN.", "",
+              "| rate (1/s) | start_offset (µm) | steps | stretching | F_x,FM (µN) | lift F_y,FM (µN) | lift / drag | "
+              "linear modes: lift / drag | wall (s) |", "|---|---|---|---|---|---|---|---|---|"]
+        for c in ob["cases"]:
+            if c["ok"]:
+                L.append(f"| {c['rate']:g} | {c['start_offset_um']:g} | {c['n_steps']} | {c['scheme']} | "
+                         f"{c['F_x_FM']:.5g} | {c['F_y_FM']:.5g} | {c['lift_over_drag']:.4f} | "
+                         f"{c['linear_lift_over_drag']:.4f} | {c['wall_s']:.1f} |")
+            else:
+                L.append(f"| {c['rate']:g} | {c['start_offset_um']:g} | {c['n_steps']} | {c['scheme']} | "
+                         f"failed: {c['error'][:80]} | | | | {c['wall_s']:.1f} |")
+        L.append("")
     return "\n".join(L)
 
 

@@ -36,11 +36,18 @@ from dolfinx.fem import petsc as fem_petsc  # noqa: E402
 from scipy import sparse  # noqa: E402
 from scipy.spatial import cKDTree  # noqa: E402
 
-__all__ = ["PeriodicDGAdvection"]
+__all__ = ["PeriodicDGAdvection", "CFL_MAX"]
 
 log = logging.getLogger(__name__)
 
 _count = 0
+
+#: The largest Courant number accepted. Measured on the pure-melt wave of the tests:
+#: the error is 0.036 at 0.2, 0.79 at 0.3 and 4e9 at 0.4; with β along y it diverges
+#: at 0.28.
+CFL_MAX = 0.25
+#: The largest growth of max |field| in one advected step before it counts as unstable.
+GROWTH_MAX = 4.0
 
 
 class PeriodicDGAdvection:
@@ -60,14 +67,18 @@ class PeriodicDGAdvection:
     def __init__(self, cm, S, beta, *, cfl: float = 0.2, max_substeps: int = 10_000):
         global _count
         _count += 1
-        if not (0.0 < cfl <= 1.0):
-            raise ValueError(f"cfl must lie in (0, 1], got {cfl!r}")
+        if not (0.0 < cfl <= CFL_MAX):
+            raise ValueError(f"cfl must lie in (0, {CFL_MAX}], got {cfl!r} (SSP-RK2 on DG1 diverges from about 0.28 "
+                             "on a regular mesh)")
         self.cm, self.S, self.beta, self.cfl = cm, S, beta, float(cfl)
         self.max_substeps = int(max_substeps)
         msh = cm.mesh
         self.comm = msh.comm
         cell = cm.cell
-        if S.dofmap.dof_layout.num_dofs != 3 or msh.topology.cell_name() != "triangle":
+        n_own_cells = msh.topology.index_map(2).size_local
+        dg1 = (S.dofmap.dof_layout.num_dofs == 3 and msh.topology.cell_name() == "triangle"
+               and S.dofmap.index_map.size_local == 3 * n_own_cells)  # discontinuous: 3 own dofs a cell
+        if not self.comm.allreduce(dg1, op=MPI.LAND):
             raise ValueError("PeriodicDGAdvection needs a DG1 space on triangles (its dofs at the vertices)")
         sig, tr = ufl.TestFunction(S), ufl.TrialFunction(S)
         n = ufl.FacetNormal(msh)
@@ -129,19 +140,27 @@ class PeriodicDGAdvection:
         N = im.size_global * bs
         Pi = PETSc.Mat().createAIJ(size=((im.size_local * bs, N), (im.size_local * bs, N)), nnz=1, comm=comm)
         Pi.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)
+        problem = ""
+        if not np.any(allrec[:, 0] == 0) or not np.any(allrec[:, 0] == 1):
+            problem = (f"no DG dofs found on the periodic sides across axis {ax} (a mesh moved away from its "
+                       "reference configuration? the partner map is built on the straight sides)")
+        pairs = []
         for side in (0, 1):
             mine = table[table[:, 0] == side]
             other = allrec[allrec[:, 0] == 1 - side]
-            if mine.size == 0:
+            if problem or mine.size == 0:
                 continue
-            if other.size == 0:
-                raise RuntimeError(f"periodic DG partners across axis {ax} not found")
             dist, j = cKDTree(other[:, 1:3]).query(mine[:, 1:3])
             if np.any(dist > 1e3 * tol):
-                raise RuntimeError(f"no periodic DG partner for a dof on side {side} of axis {ax} "
-                                   f"(nearest {dist.max():.2e} µm): the opposite sides are not meshed alike")
-            rows = mine[:, 3].astype(np.int64)
-            cols = other[j, 3].astype(np.int64)
+                problem = (f"no periodic DG partner for a dof on side {side} of axis {ax} (nearest "
+                           f"{dist.max():.2e} µm): the opposite sides are not meshed alike")
+                continue
+            pairs.append((mine[:, 3].astype(np.int64), other[j, 3].astype(np.int64)))
+        problems = [q for q in comm.allgather(problem) if q]  # decided together: no rank left in a collective
+        if problems:
+            Pi.destroy()
+            raise RuntimeError(problems[0])
+        for rows, cols in pairs:
             for c in range(bs):
                 for r, q in zip(rows * bs + c, cols * bs + c):
                     Pi.setValue(int(r), int(q), 1.0)
@@ -224,6 +243,7 @@ class PeriodicDGAdvection:
         n_own = t.shape[0]
         for j, f in enumerate(fields):
             t[:, j] = f.x.array[:n_own]
+        size0 = self.comm.allreduce(float(np.abs(t).max()) if t.size else 0.0, op=MPI.MAX)
         for _ in range(nsub):  # SSP-RK2: t ← (t + (t1 + h r(t1)))/2, t1 = t + h r(t)
             t0 = t.copy()
             rate()
@@ -232,10 +252,14 @@ class PeriodicDGAdvection:
             t += h * zr
             t += t0
             t *= 0.5
+        Minv.destroy()
+        size1 = self.comm.allreduce(float(np.abs(t).max()) if t.size else 0.0, op=MPI.MAX)
+        if not (size1 <= GROWTH_MAX * size0):  # upwind DG1 moves a field, it does not amplify it
+            raise FloatingPointError(f"advection: the fields grew from {size0:.3g} to {size1:.3g} in one step "
+                                     f"(Courant number {c:.3g}, {nsub} sub-steps): unstable")
         for j, f in enumerate(fields):
             f.x.array[:n_own] = t[:, j]
             f.x.scatter_forward()
-        Minv.destroy()
         self.substeps += nsub
         return nsub
 

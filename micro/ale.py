@@ -174,6 +174,7 @@ class ContactPathMotion:
         pc = ksp.getPC()
         pc.setType("cholesky")
         pc.setFactorSolverType("mumps")
+        ksp.setFromOptions()  # a user's -alemotion_* options win
         ksp.setOperators(Ar)
         ksp.setUp()
         self._A, self._Ar, self._ksp, self._cmap = A, Ar, ksp, cmap
@@ -256,7 +257,7 @@ class ContactPathMotion:
             raise MeshMotionError(
                 f"moving mesh: at contact angle {theta:.4g} rad (fibre 2 {self.R * math.sin(theta):+.4g} µm from "
                 f"alignment) a cell's area would change by a factor {lo:.3g}..{hi:.3g}, beyond "
-                f"{self.min_area_ratio:g}; shorten start_offset or refine the mesh")
+                f"{self.min_area_ratio:g}; shorten start_offset (the ratio does not depend on the mesh)")
         self.area_ratio = (lo, hi)
         self.cm.mesh.geometry.x[:] = x
         dD = D - self.D

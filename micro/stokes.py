@@ -212,6 +212,7 @@ class MeltForms:
         visc = ufl.inner(2.0 * eta_hat * D + extra, _sym_grad(v)) * dx
         press = -p * ufl.div(v) * dx
         F = visc + press - q * ufl.div(u) * dx
+        self.F_ufl = F  # the residual's UFL, for a scheme that adds terms to it
         self.F = fem.form(F)
         self.J = fem.form(ufl.derivative(F, self.w, dw))
         self.F_visc = fem.form(visc)

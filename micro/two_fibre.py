@@ -49,6 +49,10 @@ __all__ = ["TwoFibreSetup", "TwoFibreResult", "TwoFibreModel", "DEFAULT_RATES", 
 
 log = logging.getLogger(__name__)
 
+#: micro.advection.CFL_MAX, repeated here so that making a model imports no FE (a test
+#: checks that they agree).
+_CFL_MAX = 0.25
+
 #: 13 rates log-spaced over 10⁻³ … 10³ 1/s, plus the paper's reference rates 0.5 and 4.
 DEFAULT_RATES = np.unique(np.concatenate([np.logspace(-3, 3, 13), [0.5, 4.0]]))
 
@@ -227,10 +231,13 @@ class TwoFibreModel:
             raise ValueError(f"analysis must be 'quasi-steady' or 'transient', got {analysis!r}")
         if path not in ("aligned", "moving"):
             raise ValueError(f"path must be 'aligned' or 'moving', got {path!r}")
-        if not (0.0 < cfl <= 1.0):
-            raise ValueError(f"cfl must lie in (0, 1], got {cfl!r}")
+        if not (0.0 < cfl <= _CFL_MAX):
+            raise ValueError(f"cfl must lie in (0, {_CFL_MAX}], got {cfl!r}")
         if path == "moving" and analysis != "transient":
             raise ValueError("path='moving' is a transient analysis: give analysis='transient'")
+        if path == "moving" and int(n_steps) < 2:
+            raise ValueError(f"path='moving' needs n_steps ≥ 2 (one step would not leave the aligned "
+                             f"configuration), got {n_steps!r}")
         self.path = path
         if int(n_steps) < 1:
             raise ValueError(f"n_steps must be ≥ 1, got {n_steps!r}")
@@ -336,21 +343,28 @@ class TwoFibreModel:
     def _path_tools(self):
         """The moving mesh and the mode-stress advection (made once, on first use)."""
         if getattr(self, "_motion", None) is None:
-            from ._dolfinx import dolfinx
+            from ._dolfinx import MPI, dolfinx
             from .advection import PeriodicDGAdvection
             from .ale import ContactPathMotion
 
             from .constraints import _collapse_map
 
             fm = self._solver.forms
-            self._motion = ContactPathMotion(self._cm, fixed=0, moving=1)
-            V, vmap = _collapse_map(fm.W.sub(0))
-            self._w_of_v = vmap.reshape(-1, V.dofmap.index_map_bs)
-            if self._w_of_v.shape != self._motion._w_of_v.shape:  # pragma: no cover - same mesh, same spaces
-                raise RuntimeError("the moving mesh's velocity nodes differ from the solver's")
-            self._beta = dolfinx.fem.Function(fm.V, name="relative_velocity")
-            self._advection = PeriodicDGAdvection(self._cm, fm.modes[0]["tau"].function_space, self._beta,
-                                                  cfl=self.cfl)
+            motion = ContactPathMotion(self._cm, fixed=0, moving=1)
+            try:
+                V, vmap = _collapse_map(fm.W.sub(0))
+                self._w_of_v = vmap.reshape(-1, V.dofmap.index_map_bs)
+                same = (self._w_of_v.shape == motion._w_of_v.shape and np.array_equal(
+                    V.tabulate_dof_coordinates(), motion.V.tabulate_dof_coordinates()))
+                if not self.comm.allreduce(same, op=MPI.LAND):  # pragma: no cover - same mesh, same spaces
+                    raise RuntimeError("the moving mesh's velocity nodes differ from the solver's")
+                self._beta = dolfinx.fem.Function(fm.V, name="relative_velocity")
+                self._advection = PeriodicDGAdvection(self._cm, fm.modes[0]["tau"].function_space, self._beta,
+                                                      cfl=self.cfl)
+            except Exception:
+                motion.destroy()
+                raise
+            self._motion = motion
         return self._motion, self._advection
 
     def _moving_path_forces(self, solver, rate, v):
@@ -386,8 +400,10 @@ class TwoFibreModel:
         w_of_v = self._w_of_v
         u_old = u_now = None
         lo, hi, nsub = 1.0, 1.0, 0
-        modes = [m["tau"] for m in fm.modes]
+        carried = self._carried(fm)
         try:
+            motion.move_to(theta(0))  # the start, checked for crushed cells like every later configuration
+            lo, hi = motion.area_ratio
             for j in range(n):  # the solve at t_{j+1}
                 th = theta(j + 1)
                 if j == 0:
@@ -400,7 +416,7 @@ class TwoFibreModel:
                     lo, hi = min(lo, motion.area_ratio[0]), max(hi, motion.area_ratio[1])
                     u_mid = u_now if u_old is None else 1.5 * u_now - 0.5 * u_old
                     self._beta.x.array[:] = (u_mid - (D_new - D_old) / dt).ravel()
-                    nsub += adv.advect(modes, dt)
+                    nsub += adv.advect(carried, dt)
                     motion.move_to(th, D=D_new)
                     fm.set_step(ones, b1)
                 lo, hi = min(lo, motion.area_ratio[0]), max(hi, motion.area_ratio[1])
@@ -417,6 +433,11 @@ class TwoFibreModel:
             solver.geometry_changed()
         self.path_info[rate] = {"area_ratio": [lo, hi], "advection_substeps": nsub}
         return out
+
+    def _carried(self, fm) -> list:
+        """The DG fields the moving path carries along the melt's paths: the modes'
+        histories (a scheme with more per-mode state adds its fields)."""
+        return [m["tau"] for m in fm.modes]
 
     @staticmethod
     def _mode_history(fm, a, b0, b) -> None:
@@ -463,7 +484,7 @@ class TwoFibreModel:
         )
         res.provenance = provenance(self.comm, wall_s=wall, setup_wall_s=self.setup_wall_s,
                                     n_steps=self.n_steps if self.analysis == "transient" else None,
-                                    path=self.path if self.analysis == "transient" else None)
+                                    path=self.path if self._memory else None)
         if self._memory and self.path == "moving":
             res.provenance["moving_path"] = {f"{g:g}": self.path_info[float(g)] for g in rates}
         values = np.column_stack([np.asarray(getattr(res, k), dtype=float) for k in TwoFibreResult.ARRAYS])
@@ -528,11 +549,11 @@ class TwoFibreModel:
 
 
 def run_two_fibre(setup: TwoFibreSetup = TwoFibreSetup(), *, law="maxwell", rates=DEFAULT_RATES, mesh=None,
-                  analysis: str = "quasi-steady", n_steps: int = 5, path: str = "aligned", comm=None,
-                  solver_options=None, show_progress: bool = True) -> TwoFibreResult:
+                  analysis: str = "quasi-steady", n_steps: int = 5, path: str = "aligned", cfl: float = 0.2,
+                  comm=None, solver_options=None, show_progress: bool = True) -> TwoFibreResult:
     """Run the two-fibre model once (see :class:`TwoFibreModel` for the arguments)."""
-    model = TwoFibreModel(setup, law=law, mesh=mesh, analysis=analysis, n_steps=n_steps, path=path, comm=comm,
-                          solver_options=solver_options)
+    model = TwoFibreModel(setup, law=law, mesh=mesh, analysis=analysis, n_steps=n_steps, path=path, cfl=cfl,
+                          comm=comm, solver_options=solver_options)
     try:
         return model.run(rates, show_progress=show_progress)
     finally:

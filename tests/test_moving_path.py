@@ -75,6 +75,37 @@ def test_dg_advection_same_on_every_rank_split():
     assert e_world == pytest.approx(e_self, rel=1e-10)
 
 
+def test_dg_advection_partner_map_needs_the_straight_sides():
+    """Built on a moved mesh (side nodes off the sides), the partner map would be empty
+    and the sides silently turned into inflow boundaries: it refuses, on every rank."""
+    cm = mesh_cell(two_fibre_cell(d_cl=0.01), COARSE, ghost_facets=True)
+    m = ContactPathMotion(cm)
+    m.move_to(math.asin(-0.1 / m.R))
+    S = fem.functionspace(cm.mesh, ("DG", 1, (2, 2)))
+    V = fem.functionspace(cm.mesh, ("Lagrange", 2, (2,)))
+    with pytest.raises(RuntimeError, match="periodic sides"):
+        PeriodicDGAdvection(cm, S, fem.Function(V))
+    m.destroy()
+
+
+def test_dg_advection_stops_an_unstable_step():
+    """A field that grows under advection (here: a velocity so large for the sub-steps
+    that SSP-RK2 diverges) raises instead of returning a blown-up number."""
+    cm = mesh_cell(PeriodicCell(2.0, 2.0, ()), MeshSpec(0.2, 0.2, 1.0, 2), ghost_facets=True)
+    S = fem.functionspace(cm.mesh, ("DG", 1))
+    V = fem.functionspace(cm.mesh, ("Lagrange", 2, (2,)))
+    beta = fem.Function(V)
+    beta.interpolate(lambda x: np.vstack([0 * x[0], np.ones(x.shape[1])]))
+    f = fem.Function(S)
+    f.interpolate(lambda x: np.sin(np.pi * x[1]) + 0.3 * np.cos(3 * np.pi * x[0]))
+    adv = PeriodicDGAdvection(cm, S, beta)
+    adv.cfl = 0.9  # past the limit the constructor enforces, to make it diverge
+    with pytest.raises(FloatingPointError, match="grew"):
+        for _ in range(50):
+            adv.advect([f], 0.5)
+    adv.destroy()
+
+
 def test_dg_advection_rejects_bad_input():
     cm = mesh_cell(PeriodicCell(2.0, 2.0, ()), MeshSpec(0.5, 0.5, 1.0, 2), ghost_facets=True)
     V = fem.functionspace(cm.mesh, ("Lagrange", 2, (2,)))
@@ -83,6 +114,10 @@ def test_dg_advection_rejects_bad_input():
     S = fem.functionspace(cm.mesh, ("DG", 1))
     with pytest.raises(ValueError, match="cfl"):
         PeriodicDGAdvection(cm, S, fem.Function(V), cfl=0.0)
+    with pytest.raises(ValueError, match="cfl"):
+        PeriodicDGAdvection(cm, S, fem.Function(V), cfl=0.3)
+    with pytest.raises(ValueError, match="DG1"):
+        PeriodicDGAdvection(cm, fem.functionspace(cm.mesh, ("Lagrange", 1)), fem.Function(V))
     adv = PeriodicDGAdvection(cm, S, fem.Function(V))
     with pytest.raises(ValueError, match="step"):
         adv.advect([fem.Function(S)], -1.0)
@@ -242,7 +277,13 @@ def test_moving_path_bad_input():
         TwoFibreModel(path="sideways", analysis="transient")
     with pytest.raises(ValueError, match="transient"):
         TwoFibreModel(path="moving")
+    from micro import two_fibre
+    from micro.advection import CFL_MAX
+
+    assert two_fibre._CFL_MAX == CFL_MAX
     with pytest.raises(ValueError, match="cfl"):
-        TwoFibreModel(path="moving", analysis="transient", cfl=2.0)
+        TwoFibreModel(path="moving", analysis="transient", cfl=0.3)
+    with pytest.raises(ValueError, match="n_steps"):
+        TwoFibreModel(path="moving", analysis="transient", n_steps=1)
     with pytest.raises(ValueError, match="order 2"):
         TwoFibreModel(path="moving", analysis="transient", mesh=MeshSpec(0.2, 0.02, 0.5, order=1))
