@@ -42,9 +42,10 @@ log = logging.getLogger(__name__)
 
 _count = 0
 
-#: The largest Courant number accepted. Measured on the pure-melt wave of the tests:
-#: the error is 0.036 at 0.2, 0.79 at 0.3 and 4e9 at 0.4; with β along y it diverges
-#: at 0.28.
+#: The largest Courant number accepted. The pure-melt wave of tests/test_moving_path.py
+#: (h = 0.1), carried round the cell ten times in 100 steps, along y and along (1, 0.5):
+#: relative L2 error 0.048 and 0.067 at 0.25, 0.057 and 0.075 at 0.28, and at 0.32 it
+#: diverges (1e25, and the growth guard). A review's runs diverged from about 0.28.
 CFL_MAX = 0.25
 #: The largest growth of max |field| in one advected step before it counts as unstable.
 GROWTH_MAX = 4.0
@@ -68,8 +69,8 @@ class PeriodicDGAdvection:
         global _count
         _count += 1
         if not (0.0 < cfl <= CFL_MAX):
-            raise ValueError(f"cfl must lie in (0, {CFL_MAX}], got {cfl!r} (SSP-RK2 on DG1 diverges from about 0.28 "
-                             "on a regular mesh)")
+            raise ValueError(f"cfl must lie in (0, {CFL_MAX}], got {cfl!r} (SSP-RK2 on DG1 diverges between 0.28 "
+                             "and 0.32 on a regular mesh)")
         self.cm, self.S, self.beta, self.cfl = cm, S, beta, float(cfl)
         self.max_substeps = int(max_substeps)
         msh = cm.mesh
