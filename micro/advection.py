@@ -45,7 +45,7 @@ _count = 0
 #: The largest Courant number accepted. The pure-melt wave of tests/test_moving_path.py
 #: (h = 0.1), carried round the cell ten times in 100 steps, along y and along (1, 0.5):
 #: relative L2 error 0.048 and 0.067 at 0.25, 0.057 and 0.075 at 0.28, and at 0.32 it
-#: diverges (1e25, and the growth guard). A review's runs diverged from about 0.28.
+#: diverges (1e25, and the growth guard).
 CFL_MAX = 0.25
 #: The largest growth of max |field| in one advected step before it counts as unstable.
 GROWTH_MAX = 4.0
