@@ -42,10 +42,10 @@ log = logging.getLogger(__name__)
 
 _count = 0
 
-#: The largest Courant number accepted. The pure-melt wave of tests/test_moving_path.py
-#: (h = 0.1), carried round the cell ten times in 100 steps, along y and along (1, 0.5):
-#: relative L2 error 0.048 and 0.067 at 0.25, 0.057 and 0.075 at 0.28, and at 0.32 it
-#: diverges (1e25, and the growth guard).
+#: The largest Courant number accepted. ``bench/dg_advection_cfl.py`` carries a wave ten
+#: times round a periodic cell (h = 0.1, 100 steps) along y and along (1, 0.5): relative
+#: L2 error 0.048 and 0.067 at 0.25, 0.057 and 0.075 at 0.28, and at 0.32 it diverges
+#: (1e25 in the first; the growth guard stops the second).
 CFL_MAX = 0.25
 #: The largest growth of max |field| in one advected step before it counts as unstable.
 GROWTH_MAX = 4.0
@@ -107,8 +107,8 @@ class PeriodicDGAdvection:
         self._dm = np.asarray(S.dofmap.list)[: msh.topology.index_map(2).size_local]
         self._bs = S.dofmap.index_map_bs
         # per-cell shortest edge and the nodes of each cell, for the Courant number
-        gdm = np.asarray(msh.geometry.dofmaps[0])
-        self._gdm = gdm
+        self._gdm = np.asarray(msh.geometry.dofmaps[0])
+        self._vdm = np.asarray(beta.function_space.dofmap.list)
         self.substeps = 0
 
     # ---------------------------------------------------------------------------------
@@ -200,9 +200,7 @@ class PeriodicDGAdvection:
         x = self.cm.mesh.geometry.x[:, :2]
         g = self._gdm
         b = self.beta.x.array.reshape(-1, 2)
-        V = self.beta.function_space
-        vdm = np.asarray(V.dofmap.list)
-        speed = np.hypot(b[:, 0], b[:, 1])[vdm].max(axis=1)
+        speed = np.hypot(b[:, 0], b[:, 1])[self._vdm].max(axis=1)
         t = g[:, :3]
         e = np.minimum.reduce([np.hypot(*(x[t[:, i]] - x[t[:, (i + 1) % 3]]).T) for i in range(3)])
         c = float((speed * dt / e).max()) if e.size else 0.0

@@ -145,10 +145,11 @@ class ContactPathMotion:
     def _extension_operator(self):
         """Assemble and factorise ∫ ∇u:∇v dx + ∫ p q dx in the reference configuration.
 
-        A harmonic extension, not the Stokes one: in the pores between four fibres an
-        incompressible extension of a 0.25 µm slide circulates and crushed cells to
-        a third of their area (default two-fibre mesh); the harmonic one changes them by
-        at most 7 %. Jacobian-based stiffening (k ∝ A_K^−χ, χ = 1, 2) did not do better."""
+        A harmonic extension, not the Stokes one: an incompressible extension circulates
+        in the pores between four fibres and crushed cells there (a check made while
+        this was written, not kept). The harmonic one changes cell areas by at most 16 %
+        for a 0.5 µm slide on the default mesh (``bench/two_fibre_moving_path.py``
+        records the extreme ratios of every run)."""
         import basix.ufl
         import ufl
         from dolfinx import fem
@@ -247,6 +248,8 @@ class ContactPathMotion:
             MeshMotionError: a cell's area would fall below ``min_area_ratio`` of its
                 reference (or rise above its inverse), on every rank.
         """
+        if not (math.isfinite(theta) and abs(theta) < 0.5 * math.pi):
+            raise ValueError(f"the contact angle must be finite and within ±π/2, got {theta!r}")
         D = self.displacement(theta) if D is None else D
         x = self.x_ref.copy()
         x[self._node_of_v, :2] += D

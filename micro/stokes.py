@@ -234,6 +234,11 @@ class MeltForms:
         """Set the mode coefficients directly: the step's history is Σ a_i τ_i, its
         viscosity η_s + Σ b_i η_i, and :meth:`update_history` makes τ_i ← a_i τ_i +
         b_i 2 η_i D(u) (a scheme of its own, e.g. the moving two-fibre path's)."""
+        a, b = np.asarray(a, dtype=float).ravel(), np.asarray(b, dtype=float).ravel()
+        if a.size != len(self.modes) or b.size != len(self.modes) or not (np.all(np.isfinite(a))
+                                                                           and np.all(np.isfinite(b))):
+            raise ValueError(f"set_step needs {len(self.modes)} finite coefficients a and b, one per mode; got "
+                             f"{a.tolist()} and {b.tolist()}")
         for m, ai, bi in zip(self.modes, a, b):
             m["a"].value = ai
             m["b"].value = bi

@@ -210,6 +210,22 @@ def test_mesh_motion_refuses_a_crushed_mesh_and_a_straight_one():
         ContactPathMotion(mesh_cell(two_fibre_cell(d_cl=0.01), MeshSpec(0.2, 0.02, 0.5, order=1)))
     with pytest.raises(ValueError, match="blend"):
         ContactPathMotion(cm, blend=(60.0, 20.0))
+    m = ContactPathMotion(cm)
+    for bad in (float("nan"), 2.0):
+        with pytest.raises(ValueError, match="contact angle"):
+            m.move_to(bad)
+    m.destroy()
+
+
+def test_set_step_needs_one_finite_coefficient_pair_per_mode():
+    from micro.stokes import MeltForms
+
+    cm = mesh_cell(PeriodicCell(2.0, 2.0, ()), MeshSpec(0.5, 0.5, 1.0, 2))
+    fm = MeltForms(cm.mesh, peek_380C("maxwell"))
+    with pytest.raises(ValueError, match="one per mode"):
+        fm.set_step([1.0], [0.5])
+    with pytest.raises(ValueError, match="finite"):
+        fm.set_step([np.nan] * len(fm.modes), [0.5] * len(fm.modes))
 
 
 # --------------------------------------------------------------------------------------
