@@ -95,10 +95,7 @@ class ContactPathMotion:
         # a plain mass, decoupled), with the cell's constraint map, so that the
         # displacement is periodic and prescribed on the fibre surfaces
         W, cmap = self._extension_operator()
-        coords = np.zeros((W.dofmap.index_map.size_local + W.dofmap.index_map.num_ghosts, 2))
-        for c in (0, 1):
-            Vc, mc = _collapse_map(W.sub(0).sub(c))
-            coords[mc] = Vc.tabulate_dof_coordinates()[: len(mc), :2]
+        coords = cmap.coords
         # the surface dofs each fibre owns here: indices, reference positions, image
         # centres, contact directions
         self._surf = []

@@ -103,6 +103,7 @@ class ConstraintMap:
             (made on first use).
         lifts: dict (k, d) → (owned indices, values), the same lifts, sparse.
         x_D: PETSc Vec of prescribed values.
+        coords: (local dofs, 2) the position of every local dof (owned, then ghosts), µm.
         n_fibres: number of fibres.
     """
 
@@ -308,6 +309,7 @@ class ConstraintMap:
         with self.x_D.localForm() as lf:
             lf.set(0.0)
         self._n_owned = n_owned
+        self.coords = coords  # (owned + ghost dofs, 2): every local dof's position, µm
         log.info("constraint map: %d full dofs -> %d reduced melt dofs + %d fibre unknowns", N, self.n_reduced, 2 * nf)
 
     # ---------------------------------------------------------------------------------
