@@ -149,9 +149,8 @@ def _rank() -> int:
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     _logging(args)
-    from micro.table import TableError
+    from micro.errors import InputError
 
-    from .laws import LawError
     from .scene import SceneError, builtin_path, builtin_scenes, load_scene
 
     try:
@@ -178,7 +177,7 @@ def main(argv=None) -> int:
         if args.command == "law":
             return _law(args)
         return _run(args)
-    except (SceneError, TableError, LawError, FileNotFoundError) as e:
+    except (InputError, FileNotFoundError) as e:  # bad input: a scene, table, data file or argument
         print(f"cfpeek: error: {e}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the output went to a pager or `head` that has closed

@@ -72,6 +72,8 @@ from pathlib import Path
 
 import numpy as np
 
+from micro.errors import RunError
+
 from .laws import LawError, ShearLaw
 
 __all__ = ["FEConvergenceError", "FESqueezeState", "FESqueezeHistory", "fe_squeeze", "fe_squeeze_under_gap",
@@ -83,7 +85,7 @@ _AXIS, _MID, _FREE, _WALL = 1, 2, 3, 4  # facet tags of the quarter domain
 _QDEG = 4  # quadrature degree of the non-linear viscous terms
 
 
-class FEConvergenceError(RuntimeError):
+class FEConvergenceError(RunError):
     """A finite-element solve that did not converge; the message names the case."""
 
 

@@ -28,11 +28,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from micro.errors import InputError
+
 __all__ = ["ShearLaw", "Newtonian", "PowerLaw", "Bingham", "HerschelBulkley", "Cross", "TableLaw", "LawError",
            "Regularised"]
 
 
-class LawError(ValueError):
+class LawError(InputError):
     """A law that cannot be built, or a rate or stress outside what it allows (names the
     problem)."""
 

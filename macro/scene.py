@@ -64,12 +64,14 @@ from pathlib import Path
 
 import numpy as np
 
+from micro.errors import InputError
+
 __all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "override", "builtin_scenes", "builtin_path", "expand_rates", "PAPER_RATES"]
 
 PAPER_RATES = np.unique(np.concatenate([np.logspace(-3, 3, 13), [0.5, 4.0]]))  # = micro's DEFAULT_RATES
 
 
-class SceneError(ValueError):
+class SceneError(InputError):
     """A scene that cannot be run; the message names the file, section and key."""
 
 

@@ -31,13 +31,14 @@ import numpy as np
 
 from ._dolfinx import MPI
 from .constraints import _collapse_map
+from .errors import RunError
 
 __all__ = ["ContactPathMotion", "MeshMotionError"]
 
 log = logging.getLogger(__name__)
 
 
-class MeshMotionError(RuntimeError):
+class MeshMotionError(RunError):
     """The moving mesh would invert or crush a cell; the message names the configuration."""
 
 

@@ -25,6 +25,7 @@ import numpy as np
 from scipy.optimize import least_squares, nnls
 from scipy.special import expit
 
+from .errors import RunError
 from .melt import CarreauYasuda, Cross, MeltLaw, MultiModeMaxwell, check_positive
 
 __all__ = [
@@ -50,7 +51,7 @@ VISCOSITY_COLUMN = "viscosity_Pa_s"
 PROTOCOL_STRAIN = 0.01
 
 
-class FitError(RuntimeError):
+class FitError(RunError):
     """A calibration that did not converge or produced an unusable law."""
 
 

@@ -17,10 +17,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import InputError
+
 __all__ = ["Fibre", "PeriodicCell", "GeometryError", "two_fibre_cell"]
 
 
-class GeometryError(ValueError):
+class GeometryError(InputError):
     """A fibre arrangement that cannot be meshed or simulated as given."""
 
 

@@ -37,6 +37,7 @@ import basix.ufl  # noqa: E402  (after the guarded dolfinx import)
 import ufl  # noqa: E402
 from dolfinx import fem  # noqa: E402
 from dolfinx.fem import petsc as fem_petsc  # noqa: E402
+from .errors import RunError
 
 __all__ = ["ConvergenceError", "SolveInfo", "MeltForms", "MeltFlowSolver", "NewtonOps", "make_ksp", "newton_iterations"]
 
@@ -45,7 +46,7 @@ log = logging.getLogger(__name__)
 _instance_counter = 0
 
 
-class ConvergenceError(RuntimeError):
+class ConvergenceError(RunError):
     """A solve that did not converge; the message names the case and the residual."""
 
 

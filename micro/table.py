@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import InputError
+
 __all__ = ["RheologyTable", "TableError"]
 
 KIND = "cfpeek.rheology_table"
@@ -32,7 +34,7 @@ F_MOVE_ALL = 0.955
 R_F_YIELD = 0.9
 
 
-class TableError(ValueError):
+class TableError(InputError):
     """A rheology table that cannot be built or read (names the problem)."""
 
 

@@ -1,0 +1,51 @@
+"""The library's errors: one base class, two branches.
+
+* :class:`InputError` (also a ``ValueError``): the input cannot be used as given: a
+  scene, a data file, a table, a packing, an argument. The message names the file (or
+  the section and key) and the problem; the command line exits with 2.
+* :class:`RunError` (also a ``RuntimeError``): the input was valid but the run failed:
+  a solve that did not converge, a mesh that would invert, a result that cannot be
+  written. The command line exits with 1.
+
+Every error class of ``micro`` and ``macro`` derives from one of the two, so a caller
+can catch :class:`CfpeekError` for all of them, and the command line decides its exit
+status from the branch alone. Importing this module is light (standard library only).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["CfpeekError", "InputError", "DataError", "RunError"]
+
+
+class CfpeekError(Exception):
+    """Every error the library raises on purpose."""
+
+
+class InputError(CfpeekError, ValueError):
+    """Input that cannot be used as given (the message names what and where)."""
+
+
+class DataError(InputError):
+    """A data file that cannot be read or holds implausible values.
+
+    Args:
+        path: the file.
+        problem: what is wrong with it (one line).
+
+    Attributes:
+        path: the file, as a :class:`~pathlib.Path`.
+    """
+
+    def __init__(self, path, problem: str):
+        self.path = Path(path)
+        self.problem = str(problem)
+        super().__init__(f"{self.path}: {self.problem}")
+
+    def __reduce__(self):  # picklable (MPI broadcasts errors between ranks)
+        return (type(self), (self.path, self.problem))
+
+
+class RunError(CfpeekError, RuntimeError):
+    """A run that failed on valid input (a solve, a mesh, a write)."""
