@@ -17,7 +17,9 @@ Taylor–Hood dof vector:
 * ``J_ab`` is the lift of a macroscopic velocity gradient Ḡ (∂u_a/∂x_b, 1/s): the
   velocity is Ḡ·x plus a periodic fluctuation, so a dof on the East (North) side is its
   West (South) partner plus Ḡ·(L_x, 0) (Ḡ·(0, L_y)). J_ab holds that jump, L_b at the
-  side's dofs of component a. These are the paper's control nodes n1…n4: J_abᵀ F is
+  side's dofs of component a. A fibre that crosses a periodic side appears as images
+  shifted by s = (i L_x, j L_y); the image moves with U + Ḡ·s (U the velocity of the
+  fibre at its own centre), so J_ab holds s_b at *every* surface dof of that image. These are the paper's control nodes n1…n4: J_abᵀ F is
   the reaction conjugate to Ḡ_ab, i.e. the cell area times the macroscopic stress Σ_ab.
 * ``x_D`` holds prescribed values (here: zero at one pinned pressure dof, which fixes
   the constant left free by a fully periodic flow, and, in a cell without fibres, zero
@@ -266,6 +268,9 @@ class ConstraintMap:
         # 3 n_fibres full-size vectors (1.2 GB for the RVE at the paper's resolution);
         # ``E`` makes a PETSc Vec of one only when it is asked for
         lifts = {}
+        # the lattice shift of the image each fibre-surface dof lies on (a fibre that
+        # crosses a periodic side has surface dofs on two or four images of itself)
+        img_shift = np.zeros((n_owned, 2))
         for k in range(nf):
             for d in (0, 1):
                 sel = (tgt_kind[:n_owned] == _FIBRE) & (tgt_fib[:n_owned] == k) & (comp[:n_owned] == d)
@@ -281,18 +286,26 @@ class ConstraintMap:
             p = coords[idx]
             best = np.full(idx.size, np.inf)
             cen = np.zeros((idx.size, 2))
+            shf = np.zeros((idx.size, 2))
             for (sx, sy) in cell.shifts():
                 cxy = np.array([f.x + sx, f.y + sy])
                 err = np.abs(np.hypot(p[:, 0] - cxy[0], p[:, 1] - cxy[1]) - f.r)
                 take = err < best
-                best[take], cen[take] = err[take], cxy
+                best[take], cen[take], shf[take] = err[take], cxy, (sx, sy)
+            img_shift[idx] = shf
             rel = p - cen
             ux = comp[idx] == 0
             lifts[(k, 2)] = (idx, np.where(ux, -rel[:, 1], rel[:, 0]))
         self.lifts = lifts
         self.E = _LiftVectors(W, lifts)
-        # macroscopic-gradient lifts (the control nodes): the jump across periodic sides
-        shift = coords - canon
+        # macroscopic-gradient lifts (the control nodes): the jump Ḡ·s across periodic
+        # sides, s the shift from a slave to its partner; on a fibre's surface s is the
+        # shift of the image the dof lies on, at every surface dof of that image (not only
+        # at its slaves on the side): an image moves with U + Ḡ·s, as periodicity demands
+        shift = (coords - canon)[:n_owned]
+        on_fibre = tgt_kind[:n_owned] == _FIBRE
+        shift[on_fibre] = img_shift[on_fibre]
+        jump = (slave[:n_owned] | on_fibre) & (comp[:n_owned] < 2)
         self.J = {}
         for a in (0, 1):
             for b in (0, 1):
@@ -301,8 +314,8 @@ class ConstraintMap:
                 v = dolfinx.fem.petsc.create_vector(W)
                 with v.localForm() as lf:
                     lf.set(0.0)
-                sel = slave[:n_owned] & (comp[:n_owned] == a)
-                v.array[sel] = shift[:n_owned][sel, b]
+                sel = jump & (comp[:n_owned] == a)
+                v.array[sel] = shift[sel, b]
                 v.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
                 self.J[(a, b)] = v
         self.x_D = dolfinx.fem.petsc.create_vector(W)

@@ -61,7 +61,9 @@ class LinearBasis:
         force, force_pressure, force_viscous: (n_col, n_fibres, 3) melt force on every
             fibre (µN per µm; the third entry the torque, µN·µm per µm): the total, the
             pressure drag (−∫ p n ds) and the skin-friction drag (deviatoric traction).
-        macro: (n_col, 2, 2) macroscopic stress Σ (Pa; NaN where a side is not periodic).
+        macro: (n_col, 2, 2) macroscopic stress Σ (Pa; NaN where a side is not periodic;
+            deviatoric in a cell periodic on all sides, see
+            :meth:`FibreFlowSolver.macro_stress`).
         pressure: (n_col, n_p) the melt pressure (Pa) at the P1 pressure dofs this rank
             owns; ``weights`` (n_p,) their lumped areas (µm², ∫ φ_i dx).
         dissipation: (n_col, n_col) the melt's dissipation form (µN·µm/s per µm per
@@ -314,10 +316,27 @@ class FibreFlowSolver:
     def macro_stress(self) -> np.ndarray:
         """Macroscopic (cell-average) stress Σ, Pa (2 × 2): the reactions of the
         control nodes over the cell area Lx·Ly; NaN for a component whose side is not
-        periodic. It includes the force dipoles of the fibres held at their velocities."""
+        periodic. It includes the force dipoles of the fibres held at their velocities.
+
+        In a cell periodic on all sides the melt's pressure is fixed only up to a
+        constant (no side carries a traction), and so is the isotropic part of Σ: Σ is
+        then returned deviatoric (trace zero), which is what the cell determines. With
+        free sides (the platens loading) the pressure is determined and Σ is returned
+        whole."""
         self._residual()
         cell = self.cmap.cell
-        return self.forms.eta_ref * self.cmap.macro_reactions(self._F) / (cell.Lx * cell.Ly)
+        return self._deviatoric(self.forms.eta_ref * self.cmap.macro_reactions(self._F) / (cell.Lx * cell.Ly))
+
+    def _deviatoric(self, S: np.ndarray) -> np.ndarray:
+        """Σ (…, 2, 2) less its isotropic part when the cell is periodic on all sides (see
+        :meth:`macro_stress`); unchanged otherwise."""
+        if not all(self.cmap.cell.periodic):
+            return S
+        S = np.array(S, dtype=float)
+        tr = 0.5 * (S[..., 0, 0] + S[..., 1, 1])
+        S[..., 0, 0] -= tr
+        S[..., 1, 1] -= tr
+        return S
 
     def resistance(self, active, U_base=None):
         """Resistance of a linear law: melt force on every fibre = −(R · U_a + g₀).
@@ -465,6 +484,7 @@ class FibreFlowSolver:
         macro = np.full((n_col, 2, 2), np.nan)
         for i, (a_, b_) in enumerate(Jkeys):
             macro[:, a_, b_] = fm.eta_ref * tot[3 * nf + i] / (cell.Lx * cell.Ly)
+        macro = self._deviatoric(macro)
         now = time.perf_counter()
         stamps += [("right-hand sides", now - t_solve - t_post), ("multiple-RHS solve", now - t_post)]
         stamps.append(("forces and pressures per column", time.perf_counter()))

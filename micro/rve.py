@@ -623,7 +623,10 @@ class RVEModel:
 
     def _pressure_stats(self, w) -> np.ndarray:
         """Area-weighted statistics of log10 |P| over the positive and the negative melt
-        pressure (P in Pa), summed over the ranks."""
+        pressure (P in Pa), summed over the ranks. In the periodic loading the pressure
+        is fixed only up to a constant (no side carries a traction): it is measured from
+        its area-weighted mean there, so that the statistics do not depend on where the
+        solver pinned it."""
         from ._dolfinx import MPI
 
         b = self._basis
@@ -631,6 +634,8 @@ class RVEModel:
         wt = b.weights
         out = []
         tot = self.comm.allreduce(float(wt.sum()), op=MPI.SUM)
+        if self.setup.loading == "periodic":
+            p = p - self.comm.allreduce(float(np.dot(wt, p)), op=MPI.SUM) / tot
         for sel in (p > 0, p < 0):
             lw = wt[sel]
             lp = np.log10(np.abs(p[sel]))

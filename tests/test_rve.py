@@ -31,16 +31,18 @@ def test_drag_identities_on_every_fibre(model, springs):
     r, st = springs, model.setup
     free = st.free
     D = r.D_p[:, free] + r.D_s[:, free]  # x melt drag on every free fibre
+    # D is a difference of drags that grow with the rate: its round-off is relative to them
+    big = np.abs(r.D_p[:, free]) + np.abs(r.D_s[:, free])
     Fs = st.F_s
     mv = r.sliding[:, free, 0]
     assert mv.any() and (~mv).any()
-    np.testing.assert_allclose(np.abs(D[mv]), Fs, rtol=1e-6)  # moving: D = D_p + D_s = F_s
-    assert np.all(np.abs(D[~mv]) <= Fs * (1 + 1e-9))  # stuck: |D| ≤ F_s
+    assert np.all(np.abs(np.abs(D[mv]) - Fs) <= 1e-6 * Fs + 1e-9 * big[mv])  # moving: D = D_p + D_s = F_s
+    assert np.all(np.abs(D[~mv]) <= Fs * (1 + 1e-9) + 1e-9 * big[~mv])  # stuck: |D| ≤ F_s
     # once moving, D_p and D_s have opposite signs (the paper's observation), on most fibres
     opp = np.sign(r.D_p[:, free][mv]) != np.sign(r.D_s[:, free][mv])
     assert opp.mean() > 0.5
     # the springs balance the melt: spring force = −melt drag
-    np.testing.assert_allclose(r.spring_force[:, free, 0], -D, atol=1e-9 * Fs)
+    assert np.all(np.abs(r.spring_force[:, free, 0] + D) <= 1e-9 * Fs + 1e-9 * big)
 
 
 def test_stress_partition_and_monotone_f_move(model, springs):
@@ -281,6 +283,70 @@ def test_periodic_mode_with_springs_spans_force_free_to_affine():
     mid = m.run(rates, springs=True, F_s=0.01, show_progress=False)
     assert np.all(np.diff(mid.f_move) >= 0) and mid.f_move[0] < mid.f_move[-1]
     assert np.all(free.eta_RVE <= mid.eta_RVE * (1 + 1e-9)) and np.all(mid.eta_RVE <= held.eta_RVE * (1 + 1e-9))
-    np.testing.assert_allclose(mid.spring_force[:, :, 0].sum(axis=1), 0.0, atol=1e-6 * 0.01)  # balance
+    # the spring forces balance (a free translation of the cell), to round-off of the melt
+    # forces in the balance, which grow with the rate (µN per µm)
+    melt_force = (np.abs(mid.D_p) + np.abs(mid.D_s)).max(axis=1)
+    assert np.all(np.abs(mid.spring_force[:, :, 0].sum(axis=1)) <= 1e-8 * melt_force + 1e-9 * 0.01)
     assert np.all((mid.R_f >= 0) & (mid.R_f <= 1))
     m.close()
+
+
+def test_periodic_mode_does_not_depend_on_the_origin():
+    """The periodic loading of the same packing with the cell's origin moved (other fibres
+    now cross the sides, their images moving with U + Ḡ·s): the same η_RVE to the coarse
+    mesh's discretisation error (≈ 5e-4), the same fibres sliding, on springs and without,
+    rotation prevented and free."""
+    from micro.geometry import Fibre, PeriodicCell
+    from micro.packing import nna_packing
+
+    cell = nna_packing(Lx=20.0, Ly=20.0, volume_fraction=0.5, periodic=(True, True), seed=2)
+    moved = PeriodicCell(cell.Lx, cell.Ly, tuple(Fibre((f.x - 7.3) % cell.Lx, (f.y - 11.9) % cell.Ly, f.d)
+                                                 for f in cell.fibres), clearance=cell.clearance)
+    crossing = lambda c: {k for k in range(len(c.fibres)) if len(c.images(k)) > 1}  # noqa: E731
+    assert crossing(moved) != crossing(cell)
+    rates = [0.01, 1.0, 100.0]
+    for rotation in ("prevented", "free"):
+        out = []
+        for c in (cell, moved):
+            m = RVEModel(RVESetup(cell=c, loading="periodic", F_s=0.01, rotation=rotation), law=Newtonian(421.0),
+                         mesh="coarse", comm=COMM)
+            out.append((m.run(rates, show_progress=False), m.run(rates, springs=False, show_progress=False)))
+            m.close()
+        (a, a0), (b, b0) = out
+        np.testing.assert_allclose(b.eta_RVE, a.eta_RVE, rtol=3e-3)
+        np.testing.assert_allclose(b0.eta_RVE, a0.eta_RVE, rtol=3e-3)
+        assert np.all(np.abs(b.f_move - a.f_move) <= 1.0 / len(cell.fibres) + 1e-12)
+
+
+def test_platens_and_two_fibre_cell_do_not_depend_on_the_origin():
+    """The same pattern in the cells without a macroscopic gradient: the platens RVE with
+    its origin moved along x (other fibres now East/West pairs) and the two-fibre cell
+    with its origin moved in x and y (fibre 1 then crosses a corner). Their periodic
+    images carry no jump (Ḡ·s = 0), so the results agree to the discretisation error."""
+    from micro.fibre_flow import FibreFlowSolver
+    from micro.mesh import MeshSpec, mesh_cell
+
+    def moved(c, dx, dy):
+        wrap = lambda v, L, p: v % L if p else v  # noqa: E731
+        return PeriodicCell(c.Lx, c.Ly, tuple(Fibre(wrap(f.x - dx, c.Lx, c.periodic[0]),
+                                                    wrap(f.y - dy, c.Ly, c.periodic[1]), f.d) for f in c.fibres),
+                            periodic=c.periodic, clearance=c.clearance)
+
+    cell = rve_cell(0)
+    res = []
+    for c in (cell, moved(cell, 13.7, 0.0)):
+        m = RVEModel(RVESetup(cell=c), law=Newtonian(421.0), mesh="coarse", comm=COMM)
+        res.append(m.run([0.01, 1.0, 100.0], show_progress=False))
+        m.close()
+    np.testing.assert_allclose(res[1].eta_RVE, res[0].eta_RVE, rtol=1e-3)
+    np.testing.assert_array_equal(res[1].f_move, res[0].f_move)
+    tf = two_fibre_cell(gap=0.05)
+    F = []
+    for c in (tf, moved(tf, 2.0, 1.5)):
+        s = FibreFlowSolver(mesh_cell(c, MeshSpec(h_max=0.2, h_min=0.01, gap_elements=1.0), comm=COMM),
+                            Newtonian(421.0))
+        s.solve(np.array([[0.0, 0.0], [1.0, 0.0]]))
+        F.append(s.forces()["total"])
+        s.destroy()
+    assert [len(moved(tf, 2.0, 1.5).images(k)) for k in range(2)] == [4, 2]
+    np.testing.assert_allclose(F[1][:, [0, 2]], F[0][:, [0, 2]], rtol=1e-4)  # drag and torque
