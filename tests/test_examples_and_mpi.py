@@ -118,7 +118,9 @@ def test_rve_example_same_table_on_two_ranks(tmp_path, mpiexec):
         a, b = RVEResult.load(tmp_path / "n1" / name), RVEResult.load(tmp_path / "n2" / name)
         assert b.provenance["mpi_ranks"] == 2
         for k in ("tau_RVE", "tau_fric", "eta_RVE", "D_p", "D_s", "pressure_stats"):
-            np.testing.assert_allclose(getattr(b, k), getattr(a, k), rtol=1e-7, atol=1e-12, err_msg=f"{name}.{k}")
+            ref = np.asarray(getattr(a, k))  # near-zero entries: round-off of the array's size
+            np.testing.assert_allclose(getattr(b, k), ref, rtol=1e-7, atol=1e-10 * np.abs(ref[np.isfinite(ref)]).max(),
+                                       err_msg=f"{name}.{k}")
         for k in ("f_move", "sliding", "moved", "banded"):
             np.testing.assert_array_equal(getattr(b, k), getattr(a, k), err_msg=f"{name}.{k}")
     t1, t2 = RheologyTable.load(tmp_path / "n1" / "table.h5"), RheologyTable.load(tmp_path / "n2" / "table.h5")

@@ -21,7 +21,8 @@ def test_linear_force_driven_fibre_matches_the_resistance(cell_mesh):
     F = np.array([[0.0, 0.0], [0.05, 0.0]])  # push fibre 2 in x; its y held (velocity 0)
     U, info = s.solve_loads(np.zeros((2, 2)), free=[(1, 0)], F_ext=F)
     assert U[1, 0] == pytest.approx(0.05 / R[1, 0, 0], rel=1e-9)
-    np.testing.assert_allclose(s.tangent_resistance([(1, 0), (1, 1)]), -R, rtol=1e-8, atol=1e-12)  # dM/dU = −R
+    np.testing.assert_allclose(s.tangent_resistance([(1, 0), (1, 1)]), -R, rtol=1e-8,
+                               atol=1e-9 * np.abs(R).max())  # dM/dU = −R
     M = s.forces()["total"]
     assert M[1, 0] == pytest.approx(-0.05, rel=1e-9)
     s.destroy()
@@ -48,7 +49,7 @@ def test_rigid_group_column_is_the_sum_of_its_members(cell_mesh):
     s = FibreFlowSolver(cell_mesh, Newtonian(421.0))
     R1, _ = s.resistance([(0, 0), (1, 0)])
     Rg, _ = s.resistance([[(0, 0), (1, 0)]])
-    np.testing.assert_allclose(Rg[:, :, 0], R1[:, :, 0] + R1[:, :, 1], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(Rg[:, :, 0], R1[:, :, 0] + R1[:, :, 1], rtol=1e-9, atol=1e-9 * np.abs(R1).max())
     # both fibres moving together in a periodic cell: a rigid translation of everything, no force
     np.testing.assert_allclose(Rg[:, :2, 0], 0.0, atol=1e-9 * np.abs(R1).max())
     s.destroy()

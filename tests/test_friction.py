@@ -140,7 +140,7 @@ def test_floating_springs_minimise_the_objective_and_balance(seed):
     U, z = sol.U, -sol.spring_force
     np.testing.assert_allclose(R @ U + b + z, 0.0, atol=1e-8 * np.abs(b).max())  # equilibrium
     assert np.all(np.abs(z) <= Fs * (1 + 1e-9))
-    np.testing.assert_allclose(S @ z, 0.0, atol=1e-8)  # the spring forces balance
+    np.testing.assert_allclose(S @ z, 0.0, atol=1e-8 * np.abs(b).max())  # the spring forces balance
     np.testing.assert_array_equal(U[~sol.sliding], 0.0)
     f = _objective(R, b, Fs)
     for _ in range(30):

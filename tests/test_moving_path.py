@@ -178,7 +178,7 @@ def test_mesh_motion_keeps_the_fibres_round_and_comes_back_exactly(motion):
             m.cm.mesh, 1, m.cm.facet_tags.find(FIBRE_TAG0 + k))).ravel())
         rel = x0[nodes, :2] - centre
         near = nodes[(rel @ direction) / np.hypot(*rel.T) > math.cos(math.radians(20.0)) + 1e-9]
-        np.testing.assert_allclose(x[near], c1 + (x0[near, :2] - c1) @ rot.T, atol=1e-12)
+        np.testing.assert_allclose(x[near], c1 + (x0[near, :2] - c1) @ rot.T, atol=1e-13 * m.cm.cell.Ly)
         checked += near.size
     assert m.comm.allreduce(checked, op=MPI.SUM) > 10
     # periodic: nodes on the west side move as their east partners
@@ -190,7 +190,7 @@ def test_mesh_motion_keeps_the_fibres_round_and_comes_back_exactly(motion):
 
         dist, k = cKDTree(x0[e, :2] - [Lx, 0.0]).query(x0[w, :2])
         ok = dist < 1e-9
-        np.testing.assert_allclose((x - x0[:, :2])[w[ok]], (x - x0[:, :2])[e[k[ok]]], atol=1e-12)
+        np.testing.assert_allclose((x - x0[:, :2])[w[ok]], (x - x0[:, :2])[e[k[ok]]], atol=1e-13 * Lx)
     m.move_to(0.0)
     assert np.array_equal(m.cm.mesh.geometry.x, x0)
     m.move_to(th)

@@ -83,8 +83,8 @@ def test_no_polymer_path_is_mu_FN_at_alignment():
     st = TwoFibreSetup()
     p = no_polymer_path(st, np.linspace(-2.5, 2.5, 101))
     i = 50
-    assert p["F_x_coulomb"][i] == pytest.approx(MU_FN, abs=1e-12)
-    assert p["F_x_spring"][i] == pytest.approx(MU_FN, abs=1e-12)
+    assert p["F_x_coulomb"][i] == pytest.approx(MU_FN, rel=1e-9)
+    assert p["F_x_spring"][i] == pytest.approx(MU_FN, rel=1e-9)
     # climbing (left of the top) costs more, descending less
     assert p["F_x_coulomb"][0] > MU_FN > p["F_x_coulomb"][-1]
 

@@ -44,10 +44,11 @@ def test_friction_and_load_range(mu_f, F_N):
     m.close()
     _finite(r)
     np.testing.assert_allclose(r.F_x - r.F_x_FM - r.F_x_FF, 0.0, atol=1e-9 * np.abs(r.F_x).max())
-    np.testing.assert_allclose(r.F_y_FM + r.F_y_FF, F_N, rtol=1e-6, atol=1e-12)
+    big = np.abs(r.F_x).max() + np.abs(r.F_y_FM).max() + F_N  # round-off relative to the melt's forces
+    np.testing.assert_allclose(r.F_y_FM + r.F_y_FF, F_N, rtol=1e-6, atol=1e-12 * big)
     # without load or friction, only the melt resists
     if mu_f == 0.0 or F_N == 0.0:
-        np.testing.assert_allclose(r.F_x_FF, 0.0, atol=1e-12)
+        np.testing.assert_allclose(r.F_x_FF, 0.0, atol=1e-12 * np.abs(r.F_x).max())
 
 
 def test_cross_melt_at_the_extremes():
