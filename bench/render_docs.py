@@ -298,11 +298,14 @@ def rve() -> str:
     row(f"τ_y,max over {table.n_runs} arrangements (Pa)", "τ_RVE at ≈ 4 1/s", f"{table.tau_y_max:.4g} at "
         f"{table.rate_y_max:.3g} 1/s")
     row("yield regime (R_f ≥ 0.9) up to", "≈ 0.5 1/s", f"{table.rate_yield_end:g} 1/s")
-    last = qs.last_to_move()[-2:]
+    def last_movers(res):  # the last two to start sliding, and every fibre tied with them
+        order = res.last_to_move()
+        return [kv for kv in order if kv[1] >= order[-2][1]]
+
     fib = qs.setup["cell"]["fibres_um"]
     row("last fibres to move (fibre: rate, height of centre)", "two in the bottom free row: at 10 and 100 1/s",
-        "; ".join(f"{k}: {rate:g} 1/s, y = {fib[k][1]:.1f} µm" for k, rate in last),
-        "; ".join(f"{k}: {rate:g} 1/s" for k, rate in tr.last_to_move()[-2:]))
+        "; ".join(f"{k}: {rate:g} 1/s, y = {fib[k][1]:.1f} µm" for k, rate in last_movers(qs)),
+        "; ".join(f"{k}: {rate:g} 1/s" for k, rate in last_movers(tr)))
     row("σ of log10 η_RVE over 5 arrangements, 0.01 / 1000 1/s", "small (\"relatively insensitive\")",
         f"{table.log_eta_std[i[0.01]]:.3f} / {table.log_eta_std[i[1000.0]]:.3f}")
     row("ΔP_req = F_s/(d_avg t)", "1.92 kPa", f"{qs.dP_req / 1e3:.3f} kPa")
@@ -311,8 +314,10 @@ def rve() -> str:
         f"{tr.pressure_stats[i[0.01], 3]:.2f}")
     row("10^mean log10 \\|P\\| at 0.01 1/s, negative / positive (kPa)", "≈ 2 (negative)",
         f"{10 ** ps[i[0.01], 4] / 1e3:.3g} / {10 ** ps[i[0.01], 1] / 1e3:.3g}")
-    row("10^mean log10 \\|P\\| at 4 1/s, positive (kPa)", "≈ 30 (mean pressure)", f"{10 ** ps[i[4.0], 1] / 1e3:.3g}",
-        f"{10 ** tr.pressure_stats[i[4.0], 1] / 1e3:.3g}")
+    row("10^mean log10 \\|P\\| at 4 1/s, negative (tensile) / positive (kPa)",
+        "≈ 30 (Fig. 12, the tensile population: its mean melt pressure there)",
+        f"{10 ** ps[i[4.0], 4] / 1e3:.3g} / {10 ** ps[i[4.0], 1] / 1e3:.3g}",
+        f"{10 ** tr.pressure_stats[i[4.0], 4] / 1e3:.3g} / {10 ** tr.pressure_stats[i[4.0], 1] / 1e3:.3g}")
     row("±3σ band of log10 \\|P\\| at 4 1/s, positive (decades)", "range ≈ 700 kPa", f"{6 * ps[i[4.0], 2]:.1f}")
     nb = g[~qs.banded]
     row("banding criterion \\|P\\|_min > ΔP_req met from", "≈ 4 1/s", f"{nb[0]:g} 1/s" if nb.size else "never (see docs/rve.md)")
