@@ -2,6 +2,7 @@
 single-element checks through the FE solver (sec. 2.1, Fig. 3).
 
     python -m micro.melt_report --out results/default      # what `make run` runs
+    python -m micro.melt_report --out DIR --data my.csv     # the laws fitted to your own data
     mpiexec -n 2 python -m micro.melt_report --out DIR      # same numbers on 2 ranks
 
 Writes ``melt_summary.json`` (every number below, with provenance) and
@@ -15,7 +16,11 @@ The figures reported per law:
 * ``trouton_newtonian``: η_E/η at the same rate, 10⁻³ … 1 1/s (min and max);
 * ``strain_constancy``: max |η(γ)/η(γ = 1 %) − 1| for γ from 1 % to 300 % at 10 1/s;
 * ``max_rel_error_fe``: largest |η_FE − η_exact|/η_exact over every FE point;
-* the calibration residual (RMS of log10 η) against the shipped data.
+* the calibration residual (RMS of log10 η) against the data (the shipped ones by default).
+
+The summary's ``data`` says where the points come from (``source``, ``file``,
+``shipped``) and the label the plot gives them: the shipped reconstruction is
+"PEEK 380 °C data (reconstructed)", a user's file is named by its file name.
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ import numpy as np
 from . import __version__
 from .calibration import PROTOCOL_STRAIN, fit, peek_380C, peek_380C_data
 
-__all__ = ["DEFAULT_RATES", "DEFAULT_STRAINS", "run_melt_checks", "main"]
+__all__ = ["DEFAULT_RATES", "DEFAULT_STRAINS", "run_melt_checks", "data_label", "is_shipped_data", "main"]
 
 log = logging.getLogger(__name__)
 
@@ -55,6 +60,28 @@ def _limit_rate(rates, eta, plateau, tol=NEWTONIAN_TOL) -> float:
     x0, x1 = np.log(rates[k - 1]), np.log(rates[k])
     f = (tol - dev[k - 1]) / (dev[k] - dev[k - 1])
     return float(np.exp(x0 + f * (x1 - x0)))
+
+
+def is_shipped_data(data) -> bool:
+    """Whether ``data`` (a :class:`~micro.calibration.ViscosityData`) are the shipped
+    PEEK 380 °C points (same source note and the same numbers)."""
+    ref = peek_380C_data()
+    return (data.source == ref.source and data.gamma_dot.shape == ref.gamma_dot.shape
+            and bool(np.array_equal(data.gamma_dot, ref.gamma_dot)) and bool(np.array_equal(data.eta, ref.eta)))
+
+
+def data_label(data, file=None) -> str:
+    """The legend label of viscosity data, from where they come from: the shipped
+    reconstruction is "PEEK 380 °C data (reconstructed)"; a user's file is named by
+    its file name, other data by the first words of their source note."""
+    if is_shipped_data(data):
+        return "PEEK 380 °C data (reconstructed)"
+    if file is not None:
+        return f"data: {Path(file).name}"
+    note = " ".join(str(getattr(data, "source", "") or "").split())
+    if note:
+        return "data: " + (note if len(note) <= 50 else note[:49].rstrip() + "…")
+    return "viscosity data"
 
 
 def check_law(kind: str, *, data=None, rates=DEFAULT_RATES, strains=DEFAULT_STRAINS, comm=None,
@@ -130,14 +157,17 @@ def run_melt_checks(out_dir, *, laws=LAWS, data=None, rates=DEFAULT_RATES, strai
         log.info("melt law %s: calibration and single-element checks", kind)
         results[kind] = check_law(kind, data=data, rates=rates, strains=strains, comm=comm,
                                   show_progress=show_progress)
+    file = None if data is None or isinstance(data, ViscosityData) else str(data)
     if data is None:
         data = peek_380C_data()
     elif not isinstance(data, ViscosityData):
         data = read_viscosity_csv(data)
+    shipped = is_shipped_data(data)
     summary = {
         "stage": "melt",
         "laws": results,
-        "data": {"gamma_dot_1_per_s": data.gamma_dot, "eta_Pa_s": data.eta, "source": data.source},
+        "data": {"gamma_dot_1_per_s": data.gamma_dot, "eta_Pa_s": data.eta, "source": data.source,
+                 "file": file, "shipped": shipped, "label": data_label(data, file)},
         "provenance": {
             "cfpeek": __version__,
             **versions(),
@@ -163,6 +193,9 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m micro.melt_report", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", default="results/default", help="output folder (default: results/default)")
     p.add_argument("--laws", default=",".join(LAWS), help=f"comma-separated subset of {','.join(LAWS)}")
+    p.add_argument("--data", default=None, metavar="CSV",
+                   help="fit and check the laws on this (shear_rate_1_per_s, viscosity_Pa_s) CSV instead of the "
+                        "shipped PEEK 380 °C data")
     p.add_argument("--quiet", action="store_true", help="only warnings and errors")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO, format="%(levelname)s %(name)s: %(message)s")
@@ -173,7 +206,7 @@ def main(argv=None) -> int:
     from ._dolfinx import MPI
 
     try:
-        summary = run_melt_checks(args.out, laws=laws, show_progress=not args.quiet)
+        summary = run_melt_checks(args.out, laws=laws, data=args.data, show_progress=not args.quiet)
     except Exception as exc:  # a clear one-line failure for the command line
         log.error("%s: %s", type(exc).__name__, exc)
         return 1

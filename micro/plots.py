@@ -17,7 +17,10 @@ _LABELS = {"cross": "Cross", "carreau-yasuda": "Carreau-Yasuda", "maxwell": "4-m
 def plot_melt_checks(summary: dict, path) -> Path:
     """Draw the Fig. 3 equivalents from a :func:`micro.melt_report.run_melt_checks`
     summary: (a) η and η_E against rate at 1 % strain, (b) η against engineering shear
-    strain and η_E against true strain at 10 1/s. Lines: closed form; markers: FE."""
+    strain and η_E against true strain at 10 1/s. Lines: closed form; markers: FE.
+    The data points are labelled with ``summary["data"]["label"]`` (which says where
+    they come from: the shipped PEEK 380 °C reconstruction, or the user's file), else
+    "viscosity data"."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -25,7 +28,7 @@ def plot_melt_checks(summary: dict, path) -> Path:
 
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.4))
     d = summary["data"]
-    ax.loglog(d["gamma_dot_1_per_s"], d["eta_Pa_s"], "ks", mfc="none", ms=5, label="PEEK 380 °C data (reconstructed)")
+    ax.loglog(d["gamma_dot_1_per_s"], d["eta_Pa_s"], "ks", mfc="none", ms=5, label=d.get("label") or "viscosity data")
     for kind, r in summary["laws"].items():
         c = _COLOURS.get(kind, None)
         for key, ls, mk, what in (("shear_rate", "-", "o", "η"), ("extension_rate", "--", "^", "η_E")):
@@ -148,8 +151,34 @@ def _save(fig, path, dpi=120) -> Path:
     return Path(path)
 
 
-def plot_rve(springs, path, *, no_springs=None, table=None, eta_melt=None, drag_fibres=None,
-             inset_rates=(0.01, 0.5, 1000.0)) -> list[Path]:
+def _drag_fibres(r) -> list[int]:
+    """The two fibres whose drag Fig. 11 shows: the spring fibre that starts to slide
+    nearest 0.5 1/s and the last to slide; without spring fibres (no springs: the free
+    fibres are force-free), the two fibres with the largest drag."""
+    order = r.last_to_move()
+    if order:
+        mid = min(order, key=lambda kv: abs(np.log(kv[1] / 0.5)) if np.isfinite(kv[1]) else np.inf)
+        return list(dict.fromkeys([mid[0], order[-1][0]]))
+    drag = np.abs(np.asarray(r.D_p, dtype=float) + np.asarray(r.D_s, dtype=float))
+    if drag.ndim != 2 or drag.shape[1] == 0:
+        return []
+    return [int(k) for k in np.argsort(-np.nan_to_num(drag).max(axis=0), kind="stable")[:2]]
+
+
+def _drag_linthresh(F_s: float, curves) -> float:
+    """The linear range of the symlog drag axis (µN per µm): F_s/10 with a spring
+    threshold; with none (F_s = 0, or no springs), a thousandth of the largest drag
+    plotted, and 1e-6 µN per µm when every drag is zero."""
+    if F_s > 0 and np.isfinite(F_s):
+        return F_s / 10
+    vals = np.concatenate([np.abs(np.asarray(c, dtype=float)).ravel() for c in curves]) if curves else np.zeros(0)
+    vals = vals[np.isfinite(vals)]
+    top = float(vals.max()) if vals.size else 0.0
+    return top * 1e-3 if top > 0 else 1e-6
+
+
+def plot_rve(springs, path, *, no_springs=None, table=None, eta_melt=None, melt_label: str = "melt",
+             drag_fibres=None, inset_rates=(0.01, 0.5, 1000.0)) -> list[Path]:
     """The RVE figures (Fig. 8a, b, 9, 11 and 12 equivalents) from
     :class:`~micro.rve.RVEResult` objects; writes ``path`` (curves) and
     ``<stem>_deformed.png`` (the deformed RVE at ``inset_rates``, moving fibres hatched).
@@ -158,7 +187,9 @@ def plot_rve(springs, path, *, no_springs=None, table=None, eta_melt=None, drag_
         springs: the sweep with springs; ``no_springs``: without (optional).
         table: a :class:`~micro.table.RheologyTable` for the spread over arrangements
             and η_y,max / τ_y,max (optional).
-        eta_melt: callable γ̇ → melt viscosity (Pa·s), drawn for comparison (optional).
+        eta_melt: callable γ̇ → melt viscosity (Pa·s), drawn for comparison (optional);
+            ``melt_label`` names it in the legend (the melt the RVE ran, e.g. "PEEK
+            380 °C, maxwell").
         drag_fibres: the fibres whose drag Fig. 11 shows (default: the last to move and
             one that moves near 0.5 1/s).
     """
@@ -173,11 +204,12 @@ def plot_rve(springs, path, *, no_springs=None, table=None, eta_melt=None, drag_
     g = r.gamma_dot
     fig, axs = plt.subplots(2, 3, figsize=(16, 9))
     a, b, c, d, e, f = axs.ravel()
-    a.loglog(g, r.eta_RVE, "C3o-", ms=4, label="RVE with springs")
+    with_springs = bool(r.setup.get("springs", True))
+    a.loglog(g, r.eta_RVE, "C3o-", ms=4, label="RVE with springs" if with_springs else "RVE without springs")
     if no_springs is not None:
         a.loglog(no_springs.gamma_dot, no_springs.eta_RVE, "C0s--", ms=4, label="RVE without springs")
     if eta_melt is not None:
-        a.loglog(g, eta_melt(g), "k-", lw=0.8, label="PEEK melt")
+        a.loglog(g, eta_melt(g), "k-", lw=0.8, label=melt_label)
     if table is not None:
         sel = [int(np.argmin(abs(np.log(table.gamma_dot / x)))) for x in (0.01, 1000.0)]
         a.errorbar(table.gamma_dot[sel], table.eta_RVE[sel],
@@ -190,7 +222,8 @@ def plot_rve(springs, path, *, no_springs=None, table=None, eta_melt=None, drag_
     a.set_title("(8a) η_RVE at 5 % strain")
     a.set_ylabel("viscosity (Pa·s)")
     b.loglog(g, r.tau_RVE, "C3o-", ms=4, label="τ_RVE")
-    b.loglog(g, np.maximum(r.tau_fric, 1e-30), "C7o--", ms=4, mfc="none", label="τ_fric")
+    if np.any(np.asarray(r.tau_fric) > 0):  # no springs, or F_s = 0: no friction stress to draw
+        b.loglog(g, np.maximum(r.tau_fric, 1e-30), "C7o--", ms=4, mfc="none", label="τ_fric")
     if no_springs is not None:
         b.loglog(no_springs.gamma_dot, no_springs.tau_RVE, "C0s--", ms=4, label="τ_RVE without springs")
     b.set_title("(8b) stresses at 5 % strain")
@@ -201,17 +234,17 @@ def plot_rve(springs, path, *, no_springs=None, table=None, eta_melt=None, drag_
     c.set_title("(9) fibres that move, friction share")
     # Fig. 11: drag on two fibres
     if drag_fibres is None:
-        order = r.last_to_move()
-        mid = min(order, key=lambda kv: abs(np.log(kv[1] / 0.5)) if np.isfinite(kv[1]) else np.inf)
-        drag_fibres = [mid[0], order[-1][0]]
-    Fs = r.setup["F_s"]
+        drag_fibres = _drag_fibres(r)
+    Fs = float(r.setup["F_s"]) if r.setup.get("springs", True) else 0.0
     for k, col in zip(drag_fibres, ("C1", "C2")):
         d.semilogx(g, r.D_p[:, k], "-", color=col, label=f"fibre {k}: D_p (pressure)")
         d.semilogx(g, r.D_s[:, k], "--", color=col, label=f"fibre {k}: D_s (skin friction)")
         d.semilogx(g, r.D_p[:, k] + r.D_s[:, k], ":", color=col, lw=2, label=f"fibre {k}: D")
-    d.axhline(Fs, color="k", lw=0.8, label="F_s")
-    d.axhline(-Fs, color="k", lw=0.8)
-    d.set_yscale("symlog", linthresh=Fs / 10)
+    if Fs > 0:
+        d.axhline(Fs, color="k", lw=0.8, label="F_s")
+        d.axhline(-Fs, color="k", lw=0.8)
+    d.set_yscale("symlog", linthresh=_drag_linthresh(Fs, [r.D_p[:, k] for k in drag_fibres]
+                                                     + [r.D_s[:, k] for k in drag_fibres]))
     d.set_title("(11) x drag on two fibres")
     d.set_ylabel("force (µN per µm)")
     # Fig. 12: pressure statistics
@@ -220,7 +253,8 @@ def plot_rve(springs, path, *, no_springs=None, table=None, eta_melt=None, drag_
         m, s = ps[:, j], ps[:, j + 1]
         e.errorbar(g, 10 ** m, yerr=[10 ** m - 10 ** (m - 3 * s), 10 ** (m + 3 * s) - 10 ** m], fmt="o-", color=col,
                    ms=4, capsize=3, label=f"{lab} P: 10^mean(log|P|), ±3σ")
-    e.axhline(r.dP_req, color="g", label=f"ΔP_req = {r.dP_req / 1e3:.2f} kPa")
+    if np.isfinite(r.dP_req) and r.dP_req > 0:  # F_s = 0 (or no springs): nothing to overcome
+        e.axhline(r.dP_req, color="g", label=f"ΔP_req = {r.dP_req / 1e3:.2f} kPa")
     e.set_xscale("log")
     e.set_yscale("log")
     e.set_title("(12) melt pressure at 5 % strain")
