@@ -6,23 +6,67 @@ the transient analysis (20 steps; and 5 and 80 steps on the coarsest mesh, the
 time-step ladder).
 
     .venv/bin/python bench/rve_convergence.py [--levels coarse medium fine paper]
+    .venv/bin/python bench/rve_convergence.py --package-data-only   # no FE: convert the last results
 
-Writes bench/results/rve_convergence.json and docs/results/rve_convergence.png.
+Writes bench/results/rve_convergence.json and docs/results/rve_convergence.png, and
+the mesh errors the run report quotes into the package, macro/data/rve_mesh_errors.json
+(read by macro/report.py through importlib.resources). ``--package-data-only`` writes
+that file from the existing bench/results/rve_convergence.json without running
+anything.
 """
 
 import argparse
+import json
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
-from _common import finish, machine, peak_rss_mb
+from _common import RESULTS, finish, machine, peak_rss_mb, write_json
 
-from micro._dolfinx import MPI, versions
-from micro.rve import MESH_PRESETS, RVEModel, RVESetup
+PACKAGE_DATA = Path(__file__).resolve().parents[1] / "macro" / "data" / "rve_mesh_errors.json"
+
+
+def package_mesh_errors(conv: dict) -> dict:
+    """The figures of a rve_convergence result that the run report needs: per mesh
+    preset its size and its relative error in η_RVE (and absolute error in f_move)
+    against the finest rung, at the ladder's rates (1/s)."""
+    levels = conv["levels"]
+    return {
+        "what": "RVE mesh ladder (packing seed 0, springs, quasi-steady): error of each mesh preset against the "
+                "finest rung",
+        "command": ".venv/bin/python bench/rve_convergence.py",
+        "written_from": "bench/results/rve_convergence.json",
+        "rates_1_per_s": [float(r) for r in conv["rates"]],
+        "reference_level": levels[-1]["level"],
+        "levels": [{"level": lev["level"], "triangles": int(lev["triangles"]), "dofs": int(lev["dofs"]),
+                    "wall_s": float(lev["wall_s"]),
+                    "eta_rel_error": [float(e) for e in lev["eta_rel_error"]],
+                    "f_move_abs_error": [float(e) for e in lev["f_move_abs_error"]]} for lev in levels],
+        "mpi_ranks": int(conv.get("mpi_ranks", 1)),
+        "versions": conv.get("versions", {}),
+        "machine": conv.get("machine", {}),
+    }
+
+
+def write_package_data(conv: dict, path=PACKAGE_DATA) -> Path:
+    """Write :func:`package_mesh_errors` of ``conv`` to ``path`` (atomically)."""
+    return write_json(path, package_mesh_errors(conv))
+
 
 p = argparse.ArgumentParser()
 p.add_argument("--levels", nargs="+", default=["coarse", "medium", "fine", "paper"])
+p.add_argument("--package-data-only", action="store_true",
+               help="write macro/data/rve_mesh_errors.json from bench/results/rve_convergence.json and stop")
+p.add_argument("--package-data", default=str(PACKAGE_DATA), help="where to write the package-data JSON")
 args = p.parse_args()
+if args.package_data_only:
+    print(f"wrote {write_package_data(json.loads((RESULTS / 'rve_convergence.json').read_text()), args.package_data)}")
+    sys.exit(0)
+
+from micro._dolfinx import MPI, versions  # noqa: E402
+from micro.rve import MESH_PRESETS, RVEModel, RVESetup  # noqa: E402
+
 comm = MPI.COMM_WORLD
 say = print if comm.rank == 0 else (lambda *a, **k: None)
 RATES = np.array([0.01, 4.0, 1000.0])
@@ -83,7 +127,10 @@ if comm.rank == 0:
     out = Path(__file__).resolve().parents[1] / "docs" / "results" / "rve_convergence.png"
     with atomic_path(out) as tmp:
         fig.savefig(tmp, dpi=120, format="png")
-finish("rve_convergence", {"wall_s": sum(r["wall_s"] for r in rows),
-                           "peak_rss_mb": comm.allreduce(peak_rss_mb(), op=MPI.SUM), "mpi_ranks": comm.size,
-                           "rates": RATES.tolist(), "levels": rows, "versions": versions(), "machine": machine()},
-       rank=comm.rank)
+result = finish("rve_convergence", {"wall_s": sum(r["wall_s"] for r in rows),
+                                    "peak_rss_mb": comm.allreduce(peak_rss_mb(), op=MPI.SUM), "mpi_ranks": comm.size,
+                                    "rates": RATES.tolist(), "levels": rows, "versions": versions(),
+                                    "machine": machine()},
+                rank=comm.rank)
+if comm.rank == 0 and args.levels == p.get_default("levels"):  # the full ladder: what the report quotes
+    write_package_data(json.loads(json.dumps(result, default=float)), args.package_data)
