@@ -66,7 +66,9 @@ class RunResult:
         process: {"passes": {...}, "windows": {...}, "sigma_y": {...}} (or None);
         fe: the FE history (or None);
         computed: what was computed and what came from the cache, per stage;
-        wall_s: run time per stage (s); files: what was written; provenance.
+        wall_s: run time per stage (s); files: what was written; provenance;
+        figures_missing: {figure file name: why it was not drawn} (a failed plot is
+        logged and recorded here; the results and the report are written regardless).
     """
 
     scene: Scene
@@ -82,6 +84,22 @@ class RunResult:
     wall_s: dict = field(default_factory=dict)
     files: list = field(default_factory=list)
     provenance: dict = field(default_factory=dict)
+    figures_missing: dict = field(default_factory=dict)
+
+
+def _figure(files: list, missing: dict | None, name: str, draw) -> None:
+    """Draw one figure (``draw()`` returns its path or paths) and add it to ``files``.
+    A figure that fails is logged and recorded in ``missing`` (name → the error), so a
+    plot never loses the results or the report; with ``missing=None`` it raises."""
+    try:
+        out = draw()
+    except Exception as e:  # noqa: BLE001 - a figure is never worth the run
+        if missing is None:
+            raise
+        log.warning("figure %s not drawn: %s: %s", name, type(e).__name__, e, exc_info=log.isEnabledFor(logging.DEBUG))
+        missing[name] = f"{type(e).__name__}: {e}"
+        return
+    files.extend(out if isinstance(out, (list, tuple)) else [out])
 
 
 # --- stages ------------------------------------------------------------------------------
@@ -222,18 +240,18 @@ def _laws(scene: Scene, table, stage: str):
     return laws
 
 
-def _process(scene: Scene, table, out: Path) -> tuple[dict, list]:
+def _process(scene: Scene, table, out: Path, missing: dict | None = None) -> tuple[dict, list]:
     """The [process] stage; a law or roller that refuses a point is a SceneError naming
-    the section."""
+    the section. A figure that fails is recorded in ``missing`` (see :func:`_figure`)."""
     from .laws import LawError
 
     try:
-        return _process_stage(scene, table, out)
+        return _process_stage(scene, table, out, missing)
     except LawError as e:
         raise SceneError(f"{scene.source}: [process] {e}") from None
 
 
-def _process_stage(scene: Scene, table, out: Path) -> tuple[dict, list]:
+def _process_stage(scene: Scene, table, out: Path, missing: dict | None = None) -> tuple[dict, list]:
     from .laws import LawError
     from .plots import plot_process_window, plot_roller_pass
     from .process_window import pass_at, process_window
@@ -289,9 +307,10 @@ def _process_stage(scene: Scene, table, out: Path) -> tuple[dict, list]:
                                         n_steps=c["n_steps"], find_required=surface is not None)
         p = windows[lname].save(out / f"window_{lname.split()[0].lower()}.h5")
         files.append(p)
-    files.append(plot_process_window(windows["table law"], out / "window.png", reference=windows.get("Newtonian")))
-    files.append(plot_roller_pass(passes, out / "pass.png"))
-    summary = {"passes": rows, "windows": {k: {"speeds_m_per_s": w.speeds,
+    _figure(files, missing, "window.png",
+            lambda: plot_process_window(windows["table law"], out / "window.png", reference=windows.get("Newtonian")))
+    _figure(files, missing, "pass.png", lambda: plot_roller_pass(passes, out / "pass.png"))
+    summary = {"passes": rows, "windows": {k: {"speeds_m_per_s": w.speeds, "tape_width_m": tape.width,
                                                "required_pressure_Pa": w.required_pressure,
                                                "sigma_y_Pa": w.sigma_y, "wall_s": w.wall_s}
                                            for k, w in windows.items()},
@@ -390,7 +409,8 @@ def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = Tru
                 r.save(out / f"two_fibre_{v}.h5")
                 res.files.append(out / f"two_fibre_{v}.h5")
             label = (lambda v: f"no polymer, {v}") if not scene["two_fibre"]["polymer"] else (lambda v: v)
-            res.files.append(plot_two_fibre({label(v): r for v, r in res.two_fibre.items()}, out / "two_fibre.png"))
+            _figure(res.files, res.figures_missing, "two_fibre.png",
+                    lambda: plot_two_fibre({label(v): r for v, r in res.two_fibre.items()}, out / "two_fibre.png"))
 
         _on_rank0(comm, write_two_fibre)
     if scene.has("rve"):
@@ -416,9 +436,13 @@ def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = Tru
             res.files.append(out / "table.h5")
             from micro.plots import plot_rve
 
+            from .report import melt_description
+
             melt = law
             eta = (lambda g: melt.shear_viscosity(g, strain=0.05)) if hasattr(melt, "shear_viscosity") else None
-            res.files.extend(plot_rve(res.rve[0], out / "rve.png", table=res.table, eta_melt=eta))
+            _figure(res.files, res.figures_missing, "rve.png",
+                    lambda: plot_rve(res.rve[0], out / "rve.png", table=res.table, eta_melt=eta,
+                                     melt_label=f"melt: {melt_description(res.melt)}"))
 
         _on_rank0(comm, write_table)
         res.wall_s["table"] = time.perf_counter() - t0
@@ -426,7 +450,7 @@ def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = Tru
         t0 = time.perf_counter()
 
         def process():
-            res.process, files = _process(scene, res.table, out)
+            res.process, files = _process(scene, res.table, out, res.figures_missing)
             res.files.extend(files)
 
         _on_rank0(comm, process)
@@ -439,8 +463,12 @@ def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = Tru
     res.wall_s["total"] = time.perf_counter() - t_start
     res.provenance = provenance(comm, scene=scene.name, scene_source=scene.source, cache=str(cache),
                                 wall_s=res.wall_s)
-    if report:
-        from .report import write_report
+    if report:  # after every result file; the effective scene beside the report, listed in it
+        from .report import write_effective_scene, write_report
 
-        _on_rank0(comm, lambda: res.files.append(write_report(res)))
+        def write():
+            res.files.append(write_effective_scene(res.scene, out))
+            res.files.append(write_report(res))
+
+        _on_rank0(comm, write)
     return res

@@ -1,29 +1,119 @@
 """The Markdown report of a scene run: the curves beside the paper's reference values,
-the known discretisation errors, what was computed and what came from the cache, and
-the run times."""
+how far each is from the paper and whether it is inside the paper's band (with a link
+to the docs that explain a deviation), the assumptions the numbers rest on, the known
+discretisation errors, what was computed and what came from the cache, the run times,
+the ``--set`` overrides and the effective scene (written beside the report as
+``effective_scene.toml``, which ``cfpeek run`` accepts and which reproduces the run).
+
+The paper's bands are its own wording turned into numbers (:data:`BAND_RULES`): "≈ x"
+is x/1.25 … 1.25 x, a bound is the bound. Units: SI (Pa, Pa·s, 1/s, m) unless a row
+says otherwise; the two-fibre force ratio F_x/(μ_f F_N) is dimensionless.
+
+The report is written on rank 0 after every result file. A section that cannot be
+written says so in the report instead of losing the rest; a figure the pipeline could
+not draw is named with the error (``RunResult.figures_missing``).
+"""
 
 from __future__ import annotations
 
+import copy
 import json
+import logging
 import math
+import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_report", "PAPER"]
+__all__ = ["write_report", "write_effective_scene", "effective_scene_toml", "melt_description", "PAPER", "Target",
+           "BAND_RULES", "EFFECTIVE_SCENE", "mesh_errors"]
 
-# The paper's figures (Deignan, Figiel & McCarthy 2018; ../shared/reference/PAPER-TARGETS.md)
+log = logging.getLogger(__name__)
+
+#: The file name of the effective scene, written beside the report.
+EFFECTIVE_SCENE = "effective_scene.toml"
+
+#: How the paper's wording becomes a band (stated at the foot of every report).
+BAND_RULES = ("Bands: the paper's wording made a number. \"≈ x\" (a value read off a figure or stated "
+              "approximately) is x/1.25 … 1.25 x, cut to [0, 1] for fractions; a bound (\"≤ x\", \"> x\") is the "
+              "bound; \"1 (every fibre)\" is exactly 1. Deviation: ours/paper − 1. Outside the band is not wrong by "
+              "itself: the linked page says why we differ.")
+
+APPROX = 1.25  # "≈ x": x/1.25 … 1.25 x
+
+
+@dataclass(frozen=True)
+class Target:
+    """One of the paper's figures: ``wording`` (the paper's words), ``ref`` (its value,
+    the deviation is measured against it), the band ``lo`` … ``hi`` (same unit) and
+    ``doc`` (the page, from the repository root, that explains a deviation). A
+    ``bound`` (e.g. "> 1000") has no central value: the deviation is shown only
+    outside it, against the bound it crosses."""
+
+    wording: str
+    ref: float
+    lo: float
+    hi: float
+    doc: str
+    bound: bool = False
+
+    def inside(self, v: float) -> bool:
+        return bool(self.lo * (1 - 1e-12) <= v <= self.hi * (1 + 1e-12))
+
+
+def _approx(x: float, doc: str, wording: str | None = None, fraction: bool = False) -> Target:
+    lo, hi = x / APPROX, x * APPROX
+    if fraction:
+        lo, hi = max(lo, 0.0), min(hi, 1.0)
+    return Target(wording or f"≈ {x:g}", x, lo, hi, doc)
+
+
+# The docs that explain where we differ (headings in the repository's docs/).
+DOC_RVE = "docs/rve.md#where-we-differ-from-the-paper-and-why"
+DOC_RVE_RESULTS = "docs/results/rve.md#against-the-paper-seed-0-unless-stated-quasi-steady-springs"
+DOC_TWO_FIBRE = "docs/two_fibre.md#where-we-differ-from-the-paper-and-why"
+DOC_TWO_FIBRE_RESULTS = "docs/results/two_fibre.md#against-the-paper-sec-31-fig-6-7"
+DOC_MELT_RESULTS = "docs/results/melt.md#fig-3-figures-fe-single-element-tests-against-the-paper"
+DOC_MELT_DATA = "docs/melt.md#the-shipped-peek-380-c-data-are-a-reconstruction"
+DOC_SIGMA_Y = "docs/macro.md#a-first-number-for-the-process"
+DOC_WINDOW = "docs/macro.md#the-process-window-macroprocess_windowpy"
+DOC_SURFACE = "docs/macro.md#intimate-contact-macrointimate_contactpy"
+DOC_FE = "docs/results/fe_squeeze.md"
+
+# The paper's figures (Deignan, Figiel & McCarthy 2018; PAPER-TARGETS.md of the reference folder).
 PAPER = {
-    "two_fibre_F_x_ratio": {0.001: "≈ 1 (virtually friction-only)", 0.01: "≈ 1", 0.1: "≈ 2", 1000.0: "> 1000"},
-    "f_move": {0.01: "≤ 0.25", 0.5: "≈ 0.63", 4.0: "≈ 0.955", 100.0: "1"},
-    "R_f": {0.5: "≈ 1", 100.0: "≈ 0.025"},
-    "eta_ratio": "≈ 10 (viscous regime, 4–100 1/s)",
-    "tau_at_100": "≈ 5·10⁵ Pa",
-    "tau_y_max": "τ_RVE at f_move ≈ 0.955 (≈ 4 1/s)",
-    "sigma_y": "≈ 225 kPa seen in compression tests",
-    "rates_under_roller": "up to ≈ 2500 1/s",
+    "two_fibre_F_x_ratio": {
+        0.001: _approx(1.0, DOC_TWO_FIBRE_RESULTS, "≈ 1 (virtually friction-only)"),
+        0.01: _approx(1.0, DOC_TWO_FIBRE_RESULTS, "≈ 1 (virtually friction-only)"),
+        0.1: _approx(2.0, DOC_TWO_FIBRE_RESULTS, "≈ 2 (about double)"),
+        1000.0: Target("> 1000 (over three orders of magnitude)", 1000.0, 1000.0, math.inf, DOC_TWO_FIBRE,
+                       bound=True),
+    },
+    "two_fibre_no_polymer": Target("1 (friction only: F_x = μ_f F_N)", 1.0, 0.99, 1.01, DOC_TWO_FIBRE_RESULTS),
+    "f_move": {
+        0.01: _approx(0.25, DOC_RVE, "≈ 0.25 (≤ 0.25 below)", fraction=True),
+        0.5: _approx(0.63, DOC_RVE, "≈ 0.63", fraction=True),
+        4.0: _approx(0.955, DOC_RVE, "≈ 0.955 (42 of 44, by 2-4 1/s)", fraction=True),
+        100.0: Target("1 (every fibre)", 1.0, 1.0, 1.0, DOC_RVE),
+    },
+    "R_f": {
+        0.5: _approx(1.0, DOC_RVE, "≈ 1"),
+        100.0: _approx(0.025, DOC_RVE, "≈ 0.025"),
+    },
+    "tau_at_100": _approx(5e5, DOC_RVE, "≈ 5·10⁵ Pa"),
+    "eta_ratio": _approx(10.0, DOC_RVE, "≈ 10 (an order of magnitude above the melt, 4-100 1/s)"),
+    "rate_y_max": _approx(4.0, DOC_RVE, "≈ 4 1/s (f_move reaches 0.955 at γ̇₃)"),
+    "sigma_y": _approx(225e3, DOC_SIGMA_Y, "≈ 225 kPa seen in compression tests (width not stated)"),
+    "rates_under_roller": _approx(2500.0, DOC_WINDOW, "up to ≈ 2500 1/s (the paper's ref. [27])"),
+    "melt_plateau": _approx(421.0, DOC_MELT_RESULTS, "≈ 421 Pa·s"),
+    "melt_newtonian_limit": _approx(10.0, DOC_MELT_RESULTS, "≈ 10 1/s"),
+    "melt_extensional": _approx(1672.0, DOC_MELT_RESULTS, "≈ 1672 Pa·s"),
+    "melt_trouton": Target("3.97 (theory 4)", 4.0, 3.97, 4.03, DOC_MELT_RESULTS),
 }
 
+
+# --- helpers ----------------------------------------------------------------------------------
 
 def _nearest(g, x):
     g = np.asarray(g, dtype=float)
@@ -31,48 +121,231 @@ def _nearest(g, x):
     return i if abs(math.log(g[i] / x)) < 1e-6 else None
 
 
+def _finite(v) -> bool:
+    return v is not None and isinstance(v, (int, float, np.floating, np.integer)) and math.isfinite(float(v))
+
+
 def _fmt(v, f="{:.4g}"):
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+    if not _finite(v):
         return "–"
     return f.format(v)
 
 
+def _docs_root() -> Path | None:
+    """The repository's docs/ folder when the package runs from a checkout (editable
+    install), else None: the links are then given as paths in the cfpeek source."""
+    d = Path(__file__).resolve().parents[1] / "docs"
+    return d if d.is_dir() else None
+
+
+def _link(doc: str, out: Path, text: str = "why") -> str:
+    """A Markdown link to ``doc`` (repository path with an optional #anchor), relative to
+    the report's folder when the docs are at hand, else the repository path as text."""
+    page, _, anchor = doc.partition("#")
+    root = _docs_root()
+    if root is not None and (root.parent / page).is_file():
+        import os
+
+        rel = os.path.relpath(root.parent / page, Path(out).resolve())
+        return f"[{text}: {page}]({rel}{'#' + anchor if anchor else ''})"
+    return f"{text}: `{page}`" + (f" (section `#{anchor}`)" if anchor else "") + " in the cfpeek source"
+
+
+def _judge(target: Target, v, out: Path, paper_text: str | None = None, scale: float = 1.0) -> list[str]:
+    """The cells paper | band | deviation | judged for our value ``v`` (in the target's
+    unit; the band is shown divided by ``scale``, e.g. 1e3 for kPa)."""
+    t = target
+    band = _band_text(t, scale)
+    if not _finite(v):
+        return [paper_text or t.wording, band, "–", "not computed"]
+    v = float(v)
+    ref = (t.lo if v < t.lo else t.hi) if t.bound else t.ref
+    dev = _deviation(v, ref)
+    if t.inside(v):
+        return [paper_text or t.wording, band, "–" if t.bound else dev, "in band"]
+    return [paper_text or t.wording, band, dev, f"**outside** ({_link(t.doc, out)})"]
+
+
+def _deviation(v: float, ref: float) -> str:
+    if not ref or not math.isfinite(ref):
+        return "–"
+    d = 100 * (v / ref - 1)
+    if abs(d) < 0.05:
+        return "0 %"
+    return f"{d:+.1f} %" if abs(d) < 10 else f"{d:+.0f} %"
+
+
+def _num(x: float) -> str:
+    """x to 3 significant figures, without an exponent between 10⁻³ and 10⁵."""
+    s = f"{x:.3g}"
+    if "e" in s and 1e-3 <= abs(x) < 1e5:
+        s = f"{float(s):.0f}" if abs(x) >= 1 else f"{float(s):.6f}".rstrip("0")
+    return s
+
+
+def _band_text(t: Target, scale: float = 1.0) -> str:
+    def g(x):
+        return _num(x / scale)
+
+    if t.hi == math.inf:
+        return f"> {g(t.lo)}"
+    if t.lo == t.hi:
+        return g(t.lo)
+    return f"{g(t.lo)} … {g(t.hi)}"
+
+
+def _row(cells) -> str:
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+JUDGED_HEAD = ["| quantity | ours | paper | band | deviation | judged |", "|---|---|---|---|---|---|"]
+
+
+def melt_description(melt: dict | None) -> str:
+    """A short description of the melt a run used, from ``RunResult.melt``: the law and
+    where its parameters come from (shipped PEEK 380 °C, a user's file, a Newtonian η)."""
+    if not melt:
+        return ""
+    law = melt.get("law", "?")
+    if law == "newtonian" and "eta_Pa_s" in melt:
+        return f"Newtonian, η = {melt['eta_Pa_s']:.4g} Pa·s"
+    if melt.get("fitted_to"):
+        return f"{law} fitted to {Path(melt['fitted_to']).name}"
+    return f"{law}, PEEK 380 °C (shipped)"
+
+
+def _eta0(params: dict | None) -> float | None:
+    """The zero-shear viscosity (Pa·s) of a melt law given by its ``parameters()``."""
+    if not isinstance(params, dict):
+        return None
+    from micro.melt import CarreauYasuda, Cross, MultiModeMaxwell, Newtonian
+
+    cls = {"maxwell": MultiModeMaxwell, "cross": Cross, "carreau-yasuda": CarreauYasuda,
+           "newtonian": Newtonian}.get(params.get("kind"))
+    if cls is None:
+        return None
+    try:
+        return float(cls(**{k: v for k, v in params.items() if k != "kind"}).eta0)
+    except (TypeError, ValueError):
+        return None
+
+
+def _table_melt(res) -> tuple[float | None, str]:
+    """(η₀ in Pa·s, which melt) of the melt the table's RVE runs were computed with: the
+    scene's own melt when the table comes from [rve], else the melt in the table's
+    provenance."""
+    runs = (getattr(res.table, "provenance", None) or {}).get("runs", []) or []
+    laws = [r.get("law") for r in runs if isinstance(r, dict) and isinstance(r.get("law"), dict)]
+    src = res.scene["table"]["source"] if res.scene.has("table") else ""
+    if src == "rve" and res.melt:
+        eta0 = _eta0(laws[0]) if laws else None
+        if eta0 is None and res.melt.get("law") == "newtonian":
+            eta0 = res.melt.get("eta_Pa_s")
+        if eta0 is None:
+            eta0 = _eta0(res.melt.get("parameters"))
+        return eta0, f"the scene's melt ({melt_description(res.melt)})"
+    if laws:
+        kinds = {lw.get("kind") for lw in laws}
+        where = "the shipped table's" if src == "shipped" else "the table's"
+        return _eta0(laws[0]), f"{where} melt, from its provenance ({', '.join(sorted(map(str, kinds)))})"
+    return None, "unknown: the table does not record its melt"
+
+
+def mesh_errors() -> dict | None:
+    """The RVE mesh ladder's errors shipped with the package
+    (``macro/data/rve_mesh_errors.json``, written by ``bench/rve_convergence.py``), or
+    None if the file is missing or unreadable."""
+    from importlib import resources
+
+    try:
+        return json.loads((resources.files("macro.data") / "rve_mesh_errors.json").read_text())
+    except (OSError, ValueError, ModuleNotFoundError) as e:
+        log.warning("no RVE mesh errors in the package data: %s", e)
+        return None
+
+
 def _known_errors(mesh: str) -> list[str]:
-    """The discretisation error of an RVE mesh preset, from bench/results/rve_convergence.json
-    when the repository's benchmark results are at hand."""
-    p = Path(__file__).resolve().parents[1] / "bench" / "results" / "rve_convergence.json"
-    if not p.is_file():
-        return [f"Mesh preset `{mesh}`: see docs/results/rve.md for its measured error."]
-    conv = json.loads(p.read_text())
+    """The discretisation error of an RVE mesh preset, from the package data."""
+    conv = mesh_errors()
+    if not conv:
+        return [f"Mesh preset `{mesh}`: its error is not in this installation's package data; see "
+                "docs/results/rve.md (mesh ladder)."]
+    rates = " / ".join(f"{r:g}" for r in conv.get("rates_1_per_s", []))
     levels = conv.get("levels", [])
-    if levels and levels[-1].get("level") == mesh:
-        prev = levels[-2] if len(levels) > 1 else None
-        step = (f"; the next coarser rung (`{prev['level']}`) differs from it by "
-                + " / ".join(f"{100 * e:.2f} %" for e in prev["eta_rel_error"]) if prev else "")
-        return [f"Mesh preset `{mesh}` is the finest rung of the mesh ladder (bench/rve_convergence.py), so its own "
-                f"error is not measured{step} in η_RVE at "
-                f"{' / '.join(f'{r:g}' for r in conv.get('rates', [0.01, 4, 1000]))} 1/s."]
-    for lev in levels:
-        if lev.get("level") == mesh:
-            errs = " / ".join(f"{100 * e:.2f} %" for e in lev["eta_rel_error"])
-            return [f"Mesh preset `{mesh}`: η_RVE error against the finest rung {errs} at "
-                    f"{' / '.join(f'{r:g}' for r in conv.get('rates', [0.01, 4, 1000]))} 1/s "
-                    "(bench/rve_convergence.py)."]
-    return [f"Mesh preset `{mesh}`: the finest rung of the ladder in docs/results/rve.md."]
+    src = f"{conv.get('command', 'bench/rve_convergence.py')}, packing seed 0"
+    for j, lev in enumerate(levels):
+        if lev.get("level") != mesh:
+            continue
+        if j == len(levels) - 1:
+            prev = levels[j - 1] if j else None
+            step = (f"; the next coarser rung (`{prev['level']}`) differs from it by "
+                    + " / ".join(f"{100 * e:.2f} %" for e in prev["eta_rel_error"]) if prev else "")
+            return [f"Mesh preset `{mesh}` is the finest rung of the mesh ladder ({src}), so its own error is not "
+                    f"measured{step} in η_RVE at {rates} 1/s."]
+        errs = " / ".join(f"{100 * e:.2f} %" for e in lev["eta_rel_error"])
+        return [f"Mesh preset `{mesh}`: η_RVE error against the finest rung (`{levels[-1]['level']}`) {errs} at "
+                f"{rates} 1/s ({src})."]
+    return [f"Mesh preset `{mesh}` is not on the measured mesh ladder (docs/results/rve.md)."]
 
 
 def _law_line(name, d) -> str:
     if d.get("law") == "Newtonian":
         return f"{name}: η = {d['eta0']:.4g} Pa·s"
     if d.get("law") == "TableLaw":
-        return f"{name}: τ_y = {d.get('tau_y_Pa', float('nan')):.4g} Pa below {d.get('rate_y_1_per_s', float('nan')):.3g} 1/s"
+        return (f"{name}: τ_y = {d.get('tau_y_Pa', float('nan')):.4g} Pa below "
+                f"{d.get('rate_y_1_per_s', float('nan')):.3g} 1/s")
     return f"{name}: {d.get('law', d)}"
 
 
-def write_report(res) -> Path:
-    """Write ``res.out/report.md`` (atomically) and return its path."""
+# --- the effective scene ------------------------------------------------------------------------
+
+def _absolute_paths(data: dict, schema: dict) -> dict:
+    """``data`` without None values (absent keys take the same defaults) and with every
+    file path absolute, so the scene runs the same from any folder."""
+    out = {}
+    for k, v in data.items():
+        spec = schema.get(k)
+        if v is None:
+            continue
+        if isinstance(v, dict) and isinstance(spec, dict):
+            out[k] = _absolute_paths(v, spec)
+            continue
+        kind = spec[0] if isinstance(spec, tuple) else None
+        if kind is not None and "path" in kind:
+            v = [str(Path(p).resolve()) for p in v] if isinstance(v, list) else str(Path(v).resolve())
+        out[k] = v
+    if "source" in out and "sigma" in out and out["source"] not in ("rve", "shipped"):  # [table] source: a file
+        out["source"] = str(Path(out["source"]).resolve())
+    return out
+
+
+def effective_scene_toml(scene) -> str:
+    """The scene as it ran, as TOML: every default filled in, the overrides applied and
+    every path absolute; ``cfpeek run`` on it runs the same scene (same cache keys)."""
+    from .scene import SCHEMA, _dump_toml
+
+    data = _absolute_paths(copy.deepcopy(scene.data), SCHEMA)
+    sets = getattr(scene, "overrides", ()) or ()
+    head = [f"# The effective scene of a cfpeek run: {scene.source}"
+            + (" with " + " ".join(f"--set '{s}'" for s in sets) if sets else "") + ".",
+            "# Every default filled in, every path absolute. `cfpeek run THIS_FILE` runs the same scene again."]
+    return "\n".join(head) + "\n" + _dump_toml(data)
+
+
+def write_effective_scene(scene, out_dir) -> Path:
+    """Write :func:`effective_scene_toml` to ``out_dir/effective_scene.toml``
+    (atomically) and return its path."""
     from micro.io import atomic_path
 
+    path = Path(out_dir) / EFFECTIVE_SCENE
+    with atomic_path(path) as tmp:
+        tmp.write_text(effective_scene_toml(scene))
+    return path
+
+
+# --- the sections ---------------------------------------------------------------------------------
+
+def _head(res) -> list[str]:
     sc = res.scene
     L = [f"# Scene `{sc.name}`", "", sc.data.get("description", ""), "",
          f"Source: `{sc.source}`. Run time {res.wall_s.get('total', 0):.1f} s ("
@@ -82,117 +355,369 @@ def write_report(res) -> Path:
         keys = ("cfpeek", "python", "dolfinx", "petsc", "mpi")
         L += ["Versions: " + ", ".join(f"{k} {prov[k]}" for k in keys if prov.get(k))
               + f"; MPI ranks: {prov.get('mpi_ranks', 1)}; {prov.get('utc', '')}.", ""]
-    if res.computed:
-        L += ["## Computed and cached", ""]
-        tf = res.computed.get("two_fibre")
-        if tf:
-            for var, i in tf.items():
-                L.append(f"* two-fibre {var}: {i['rates_computed']} rates computed, {i['rates_cached']} from the cache")
-        rv = res.computed.get("rve")
-        if rv:
-            L.append(f"* RVE: arrangements computed {rv['computed']}, loaded whole from the cache {rv['loaded']}; "
-                     f"rates run per arrangement {rv.get('rates_computed', {})}")
-        if "table" in res.computed:
-            L.append(f"* table: {res.computed['table']}")
-        L.append("")
+    sets = getattr(sc, "overrides", ()) or ()
+    L += ["Overrides (`--set`): " + (", ".join(f"`{s}`" for s in sets) if sets else "none") + ".",
+          f"Effective scene: [`{EFFECTIVE_SCENE}`]({EFFECTIVE_SCENE}), every default filled in and the overrides "
+          f"applied; `cfpeek run {Path(res.out) / EFFECTIVE_SCENE}` runs the same scene again.", ""]
+    return L
+
+
+def _assumptions(res) -> list[str]:
+    sc = res.scene
+    L = ["## Assumptions", ""]
+    melt = res.melt or {}
+    if sc.needs_micro:
+        if melt.get("fitted_to"):
+            L.append(f"* **Isothermal**: the melt is the `{melt.get('law')}` law fitted to "
+                     f"`{Path(melt['fitted_to']).name}`, at the one temperature of those data, everywhere and "
+                     "throughout; no heating or cooling.")
+        elif melt.get("law") == "newtonian":
+            L.append(f"* **Isothermal**, and a Newtonian melt (η = {melt.get('eta_Pa_s', float('nan')):.4g} Pa·s) "
+                     "everywhere and throughout.")
+        else:
+            L.append("* **Isothermal 380 °C**: the melt is PEEK at 380 °C (the shipped calibration, fitted to a "
+                     f"reconstruction of the paper's curve, not to measured points: {DOC_MELT_DATA.split('#')[0]}) "
+                     "everywhere and throughout; no heating or cooling.")
+        L.append("* The fibre-scale models are 2D plane strain, per 1 µm of fibre, with rigid fibres and the "
+                 "paper's friction (μ_f F_N = 0.01 µN per µm unless the scene says otherwise).")
+    if sc.has("table") and sc["table"]["source"] != "rve":
+        L.append("* **Isothermal 380 °C**: the table's RVE runs are PEEK at 380 °C (the shipped calibration), "
+                 "and the process models take that law at every point of the tape."
+                 if sc["table"]["source"] == "shipped" else
+                 "* The table's own melt and temperature hold at every point of the tape (isothermal).")
+    if sc.has("process"):
+        c = sc["process"]
+        s = c["surface"]
+        if s["kind"] != "none":
+            from .scene import SCHEMA
+
+            defaults = {k: v[1] for k, v in SCHEMA["process"]["surface"].items()}
+            keys = ("a0", "b0", "w0") if s["kind"] == "rectangular" else ("D", "f", "h0", "L0", "n_gen")
+            given = all(s[k] == defaults[k] for k in keys)
+            dims = ", ".join(f"{k} = {s[k] * 1e6:g} µm" if k in ("a0", "b0", "w0", "h0", "L0") else f"{k} = {s[k]:g}"
+                             for k in keys)
+            L.append(f"* **The asperity surface is {'illustrative' if given else 'as the scene gives it'}** "
+                     f"({s['kind']}: {dims}{', the built-in values' if given else ''}), not measured on a tape. "
+                     "D_ic, the speed for full contact and the least pressure for it follow from it: measure your "
+                     f"tape's surface ({DOC_SURFACE.split('#')[0]}).")
+        peak = None
+        if res.process:
+            vals = [r.get("rigid_peak_mean_pressure_Pa") for rows in res.process["passes"].values()
+                    for r in rows.values()]
+            vals = [v for v in vals if _finite(v)]
+            peak = max(vals) if vals else None
+        L.append(f"* **The rigid roller is a stiff limit, not a machine**: it closes the gap by "
+                 f"{100 * c['rigid_gap_reduction']:g} % whatever the force, and the mean pressures that takes"
+                 + (f" (up to {peak / 1e6:.4g} MPa here)" if peak is not None else "")
+                 + " are far above what any ATP roller applies (a silicone roller: ≈ 180 kPa). Its columns bound the "
+                 "flow; they are not an operating point.")
+        L.append(f"* The compliant roller presses with a {c['roller']['profile']} pressure over "
+                 + ("the Hertz footprint of its radius and modulus" if c["roller"]["contact_length"] is None
+                    else f"a footprint of {c['roller']['contact_length'] * 1e3:g} mm")
+                 + "; the tape is a plane-strain thin film with no slip at the roller and the substrate.")
+    if sc.has("fe"):
+        L.append(f"* The FE cross-section is squeezed by a rigid roller closing the gap by "
+                 f"{100 * sc['fe']['gap_reduction']:g} %: the same stiff limit, not a machine's pressure.")
+    if len(L) == 2:
+        return []
+    return L + [""]
+
+
+def _computed(res) -> list[str]:
+    if not res.computed:
+        return []
+    L = ["## Computed and cached", ""]
+    tf = res.computed.get("two_fibre")
+    if tf:
+        for var, i in tf.items():
+            L.append(f"* two-fibre {var}: {i['rates_computed']} rates computed, {i['rates_cached']} from the cache")
+    rv = res.computed.get("rve")
+    if rv:
+        L.append(f"* RVE: arrangements computed {rv['computed']}, loaded whole from the cache {rv['loaded']}; "
+                 f"rates run per arrangement {rv.get('rates_computed', {})}")
+    if "table" in res.computed:
+        L.append(f"* table: {res.computed['table']}")
+    return L + [""]
+
+
+def _melt_check(res) -> list[str]:
+    """The melt check of `make run` (melt_summary.json, peek_melt.png) when it is in the
+    output folder: linked, and its figures judged against Fig. 3."""
+    p = Path(res.out) / "melt_summary.json"
+    if not p.is_file():
+        return []
+    L = ["### The melt check (Fig. 3)", ""]
+    try:
+        summ = json.loads(p.read_text())
+    except (OSError, ValueError) as e:
+        return L + [f"[`melt_summary.json`](melt_summary.json) is here but unreadable ({e}).", ""]
+    data = summ.get("data", {})
+    shipped = data.get("shipped")
+    if shipped is None:  # written before the summary said so
+        shipped = "reconstructed" in str(data.get("source", "")).lower()
+    prov = summ.get("provenance", {})
+    L += [f"[`melt_summary.json`](melt_summary.json) (written by `python -m micro.melt_report --out DIR`, which "
+          f"`make run` runs before the scene; {prov.get('mpi_ranks', 1)} rank(s)), data: "
+          f"{data.get('label') or ('PEEK 380 °C (reconstructed)' if shipped else 'viscosity data')}.", ""]
+    if (Path(res.out) / "peek_melt.png").is_file():
+        L += ["![melt check](peek_melt.png)", ""]
+    laws = summ.get("laws", {})
+    ran = (res.melt or {}).get("law")
+    show = [ran] if ran in laws else list(laws)
+    if not shipped:
+        return L + ["The data are not the shipped PEEK 380 °C points, so Fig. 3's figures are not a target for "
+                    "them.", ""]
+    L += JUDGED_HEAD
+    for kind in show:
+        f = laws[kind].get("figures", {})
+        tr = f.get("trouton_newtonian") or [float("nan")]
+        worst = max(tr, key=lambda x: abs(x - 4.0)) if all(_finite(x) for x in tr) else float("nan")
+        for label, v, key, fmt in ((f"{kind}: η at 10⁻³ 1/s (Pa·s)", f.get("plateau_Pa_s"), "melt_plateau", "{:.1f}"),
+                                   (f"{kind}: Newtonian (within 2 %) up to (1/s)", f.get("newtonian_limit_1_per_s"),
+                                    "melt_newtonian_limit", "{:.3g}"),
+                                   (f"{kind}: η_E plateau (Pa·s)", f.get("extensional_plateau_Pa_s"),
+                                    "melt_extensional", "{:.0f}"),
+                                   (f"{kind}: Trouton ratio, farthest from 4", worst, "melt_trouton", "{:.4f}")):
+            L.append(_row([label, _fmt(v, fmt)] + _judge(PAPER[key], v, res.out)))
+    return L + [""]
+
+
+def _melt(res) -> list[str]:
+    L = []
     if res.melt:
+        eta0 = _eta0(res.melt.get("parameters")) or res.melt.get("eta_Pa_s")
         L += ["## Melt", "", f"`{res.melt['law']}`" + (f", fitted to `{res.melt['fitted_to']}`"
-                                                     if res.melt.get("fitted_to") else " (PEEK 380 °C, shipped)"), ""]
-    if res.two_fibre:
-        L += ["## Two-fibre model", "", "| rate (1/s) | " + " | ".join(f"F_x/μF_N ({v})" for v in res.two_fibre)
-              + " | η (Pa·s) | paper F_x/μF_N |", "|---|" + "---|" * (len(res.two_fibre) + 2)]
-        r0 = next(iter(res.two_fibre.values()))
-        polymer = r0.setup.polymer
-        for i, g in enumerate(r0.gamma_dot):
-            cells = [f"{r.F_x[i] / r.setup.F_s:.4g}" if r.setup.F_s > 0 else "–" for r in res.two_fibre.values()]
-            paper = next((p for x, p in PAPER["two_fibre_F_x_ratio"].items() if abs(math.log(g / x)) < 1e-6), "")
-            if not polymer:
-                paper = "1 (friction only)"
-            L.append(f"| {g:.3g} | " + " | ".join(cells) + f" | {r0.eta[i]:.4g} | {paper} |")
-        L += ["", "![two-fibre](two_fibre.png)", ""]
-    if res.table is not None:
-        t = res.table
-        s = t.summary()
-        L += ["## Rheology table", "", f"Source: {res.computed.get('table', '')}; {s['arrangements']} arrangement(s), "
-              f"{s['rates']} rates.", "", "| quantity | ours | paper |", "|---|---|---|"]
-        g = t.gamma_dot
-        for x, paper in PAPER["f_move"].items():
-            i = _nearest(g, x)
-            L.append(f"| f_move at {x:g} 1/s | {_fmt(None if i is None else float(t.f_move[i]), '{:.3f}')} | {paper} |")
-        for x, paper in PAPER["R_f"].items():
-            i = _nearest(g, x)
-            L.append(f"| R_f at {x:g} 1/s | {_fmt(None if i is None else float(t.R_f[i]), '{:.3f}')} | {paper} |")
-        i100 = _nearest(g, 100.0)
-        L.append(f"| τ_RVE at 100 1/s | {_fmt(None if i100 is None else float(t.tau_RVE[i100]), '{:.3g} Pa')} | "
-                 f"{PAPER['tau_at_100']} |")
-        i4 = _nearest(g, 4.0)
-        if i4 is not None and i100 is not None:
-            L.append(f"| η_RVE/η_PEEK at 4 … 100 1/s | {t.eta_RVE[i4] / 421.0:.1f} … {t.eta_RVE[i100] / 421.0:.1f} "
-                     f"(η_PEEK = 421 Pa·s) | {PAPER['eta_ratio']} |")
-        L.append(f"| τ_y,max | {_fmt(s['tau_y_max_Pa'], '{:.4g} Pa')} at {_fmt(s['rate_y_max_1_per_s'], '{:.3g} 1/s')} "
-                 f"| {PAPER['tau_y_max']} |")
-        L.append(f"| spread, max σ of log10 η_RVE | {s['max_log10_eta_std']:.3f} | \"relatively insensitive\" |")
-        L.append("")
-        if sc.has("rve"):
-            L += ["Known error: " + " ".join(_known_errors(sc["rve"]["mesh"])), ""]
-    if res.process:
-        p = res.process
-        L += ["## The tape under the roller", "", "Compliant roller, one pass; rigid roller closing the gap by "
-              f"{100 * sc['process']['rigid_gap_reduction']:g} %. Laws: " + "; ".join(_law_line(k, v) for k, v in
-                                                                       p["laws"].items()) + ".", "",
-              "| tape | law | σ_y (kPa) | thickness reduction | spreading | peak wall rate (1/s) | D_ic | rigid: peak "
-              "mean pressure F/(2W) (MPa) | rigid: peak wall rate (1/s) |", "|---|---|---|---|---|---|---|---|---|"]
-        for tname, rows in p["passes"].items():
-            for lname, r in rows.items():
-                L.append(f"| {tname} | {lname} | {r['sigma_y_Pa'] / 1e3:.1f} | {100 * r['thickness_reduction']:.3f} % "
-                         f"| {100 * r['spreading']:.3f} % | {r['peak_wall_rate_1_per_s']:.3g} | "
-                         f"{_fmt(r['D_ic'], '{:.3f}')} | {r['rigid_peak_mean_pressure_Pa'] / 1e6:.4g} | "
-                         f"{r['rigid_peak_wall_rate_1_per_s']:.4g} |")
-        L += ["", f"Paper: σ_y {PAPER['sigma_y']}; strain rates under the roller {PAPER['rates_under_roller']}.", ""]
-        crit = p.get("critical_speed_m_per_s") or {}
-        if crit:
-            lo, hi = p.get("critical_speed_bracket_m_per_s", (1e-5, 10.0))
+                                                     if res.melt.get("fitted_to") else " (PEEK 380 °C, shipped)")
+              + (f"; zero-shear viscosity η₀ = {eta0:.4g} Pa·s." if _finite(eta0) else "."), ""]
+    chk = _melt_check(res)
+    if chk and not L:
+        L = ["## Melt", ""]
+    return L + chk
 
-            def speed(v):
-                if v is None:
-                    return f"none down to {lo:g} m/s"
-                return f"≥ {hi:g} m/s (the top of the search)" if v >= hi else f"{v:.4g} m/s"
 
-            L += [f"Highest placement speed at which one pass at {sc['process']['pressure'] / 1e3:g} kPa brings D_ic "
-                  "to 1: " + "; ".join(f"{k} {speed(v)}" for k, v in crit.items()) + ".", ""]
-        w = p["windows"]
-        if any(x["required_pressure_Pa"] is not None for x in w.values()):
-            names = list(w)
-            p_lo = p.get("required_pressure_bracket_Pa", (1e3, None))[0]
-            top = p.get("required_pressure_bracket_Pa", (None, None))[1]
-            dash = (f"not reached up to {top / 1e3:.0f} kPa, the most the roller's Hertz footprint carries (a/R = 0.5)"
-                    if sc["process"]["roller"]["contact_length"] is None else f"not reached up to {top / 1e6:g} MPa")
-            L += [f"Least pressure for D_ic = 1 in one pass (–: {dash}):", "",
-                  "| speed (m/s) | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
-            for i, U in enumerate(w[names[0]]["speeds_m_per_s"]):
-                cells = []
-                for n in names:
-                    rp = w[n]["required_pressure_Pa"]
-                    if rp is None or not np.isfinite(rp[i]):
-                        cells.append("–")
-                    else:
-                        cells.append(f"≤ {p_lo / 1e3:g} kPa" if rp[i] <= p_lo else f"{rp[i] / 1e3:.1f} kPa")
-                L.append(f"| {U:.4g} | " + " | ".join(cells) + " |")
-            L.append("")
-        L += ["Thin-film error at the default sub-step: about 1e-5 in h and D_ic (docs/results/macro.md).", "",
-              "![window](window.png)", "", "![pass](pass.png)", ""]
-    if res.fe is not None:
-        L += ["## FE cross-section, one rigid-roller pass", ""]
-        for k, v in res.computed.get("fe", {}).items():
-            L.append(f"* {k}: {v}")
-        L.append("* known errors: the FE/thin-film ladders and the regularisation error against m are on "
-                 "docs/results/fe_squeeze.md")
-        if sc["fe"]["fields"]:
-            L.append("* fields for ParaView: `fields/`")
+# The paper's set-up (sec. 2.2, 2.3): where a scene departs from it, its bands are for orientation only.
+PAPER_SETUP = {"two_fibre": {"F_N": 0.2, "mu_f": 0.05, "d_cl": 0.01, "polymer": True},
+               "rve": {"springs": True, "F_s": 0.01, "loading": "platens"}}
+
+
+def _departures(sc, section: str) -> list[str]:
+    """The scene's values that differ from the paper's set-up, as "key = value"."""
+    if not sc.has(section):
+        return []
+    c = sc[section]
+    out = []
+    for k, v in PAPER_SETUP[section].items():
+        if k == "polymer":
+            continue
+        ours = c.get(k)
+        if ours is None or (ours != v if isinstance(v, (bool, str)) else not math.isclose(float(ours), v)):
+            out.append(f"{k} = {ours!r}")
+    return out
+
+
+def _departure_note(sc, section: str) -> list[str]:
+    dep = _departures(sc, section)
+    if not dep:
+        return []
+    paper = ", ".join(f"{k} = {v!r}" for k, v in PAPER_SETUP[section].items() if k != "polymer")
+    return [f"This scene departs from the paper's set-up ({', '.join(dep)}; the paper: {paper}), so the paper's "
+            "figures and bands below are for orientation only.", ""]
+
+
+def _two_fibre(res, missing) -> list[str]:
+    if not res.two_fibre:
+        return []
+    names = list(res.two_fibre)
+    judged = "friction" if "friction" in names else names[0]
+    L = ["## Two-fibre model", "",
+         f"F_x/(μ_f F_N) at alignment, per variant; judged against the paper: the `{judged}` variant.", ""]
+    L += _departure_note(res.scene, "two_fibre")
+    L += ["| rate (1/s) | " + " | ".join(f"F_x/μF_N ({v})" for v in names)
+          + " | η (Pa·s) | paper | band | deviation | judged |", "|---|" + "---|" * (len(names) + 5)]
+    r0 = res.two_fibre[judged]
+    polymer = r0.setup.polymer
+    for i, g in enumerate(r0.gamma_dot):
+        cells = [f"{r.F_x[i] / r.setup.F_s:.4g}" if r.setup.F_s > 0 else "–" for r in res.two_fibre.values()]
+        target = (PAPER["two_fibre_no_polymer"] if not polymer
+                  else next((t for x, t in PAPER["two_fibre_F_x_ratio"].items() if abs(math.log(g / x)) < 1e-6),
+                            None))
+        ours = r0.F_x[i] / r0.setup.F_s if r0.setup.F_s > 0 else None
+        judge = _judge(target, ours, res.out) if target is not None else ["–", "–", "–", "–"]
+        L.append(f"| {g:.3g} | " + " | ".join(cells) + f" | {r0.eta[i]:.4g} | " + " | ".join(judge) + " |")
+    L.append("")
+    L += _figure("two_fibre.png", "two-fibre", missing)
+    return L
+
+
+def _figure(name: str, alt: str, missing: dict) -> list[str]:
+    if name in missing:
+        return [f"*Figure `{name}` is missing: it could not be drawn ({missing[name]}); the results are in the "
+                ".h5 files.*", ""]
+    return [f"![{alt}]({name})", ""]
+
+
+def _table(res, missing) -> list[str]:
+    if res.table is None:
+        return []
+    sc, t, out = res.scene, res.table, res.out
+    s = t.summary()
+    L = ["## Rheology table", "", f"Source: {res.computed.get('table', '')}; {s['arrangements']} arrangement(s), "
+         f"{s['rates']} rates.", ""]
+    eta0, which = _table_melt(res)
+    L += [f"η_RVE is normalised by η₀ = {_fmt(eta0, '{:.4g}')} Pa·s, the zero-shear viscosity of {which}.", ""]
+    if sc.table_source() == "rve":
+        L += _departure_note(sc, "rve")
+    L += JUDGED_HEAD
+    g = t.gamma_dot
+    for x, target in PAPER["f_move"].items():
+        i = _nearest(g, x)
+        v = None if i is None else float(t.f_move[i])
+        L.append(_row([f"f_move at {x:g} 1/s", _fmt(v, "{:.3f}")] + _judge(target, v, out)))
+    for x, target in PAPER["R_f"].items():
+        i = _nearest(g, x)
+        v = None if i is None else float(t.R_f[i])
+        L.append(_row([f"R_f at {x:g} 1/s", _fmt(v, "{:.3f}")] + _judge(target, v, out)))
+    i100 = _nearest(g, 100.0)
+    v = None if i100 is None else float(t.tau_RVE[i100])
+    L.append(_row(["τ_RVE at 100 1/s (Pa)", _fmt(v, "{:.3g}")] + _judge(PAPER["tau_at_100"], v, out)))
+    for x in (4.0, 100.0):
+        i = _nearest(g, x)
+        v = None if (i is None or not _finite(eta0)) else float(t.eta_RVE[i]) / eta0
+        L.append(_row([f"η_RVE/η₀ at {x:g} 1/s", _fmt(v, "{:.1f}")] + _judge(PAPER["eta_ratio"], v, out)))
+    L.append(_row(["rate where f_move reaches 0.955 (1/s)", _fmt(s["rate_y_max_1_per_s"], "{:.3g}")]
+                  + _judge(PAPER["rate_y_max"], s["rate_y_max_1_per_s"], out)))
+    L.append(_row(["τ_y,max (Pa): τ_RVE there", _fmt(s["tau_y_max_Pa"], "{:.4g}"), "no number given", "–", "–", "–"]))
+    L.append(_row(["spread, max σ of log10 η_RVE", f"{s['max_log10_eta_std']:.3f}", "\"relatively insensitive\"",
+                   "–", "–", "–"]))
+    L.append("")
+    L.append(f"Our numbers at the paper's resolution and how they differ: {_link(DOC_RVE_RESULTS, out, 'measured')}.")
+    L.append("")
+    if sc.has("rve"):
+        L += ["Known error: " + " ".join(_known_errors(sc["rve"]["mesh"])), ""]
+        if sc["table"]["source"] == "rve":
+            L += _figure("rve.png", "RVE", missing)
+    return L
+
+
+def _process(res, missing) -> list[str]:
+    if not res.process:
+        return []
+    sc, p, out = res.scene, res.process, res.out
+    c = sc["process"]
+    L = ["## The tape under the roller", "", "Compliant roller, one pass; rigid roller closing the gap by "
+         f"{100 * c['rigid_gap_reduction']:g} %. Laws: " + "; ".join(_law_line(k, v) for k, v in p["laws"].items())
+         + ".", "",
+         "| tape | law | σ_y (kPa) | thickness reduction | spreading | peak wall rate (1/s) | D_ic | rigid: peak "
+         "mean pressure F/(2W) (MPa) | rigid: peak wall rate (1/s) |", "|---|---|---|---|---|---|---|---|---|"]
+    for tname, rows in p["passes"].items():
+        for lname, r in rows.items():
+            L.append(f"| {tname} | {lname} | {r['sigma_y_Pa'] / 1e3:.1f} | {100 * r['thickness_reduction']:.3f} % "
+                     f"| {100 * r['spreading']:.3f} % | {r['peak_wall_rate_1_per_s']:.3g} | "
+                     f"{_fmt(r['D_ic'], '{:.3f}')} | {r['rigid_peak_mean_pressure_Pa'] / 1e6:.4g} | "
+                     f"{r['rigid_peak_wall_rate_1_per_s']:.4g} |")
+    L += ["", "Against the paper (the table law):", ""] + JUDGED_HEAD
+    for tname, rows in p["passes"].items():
+        r = rows.get("table law")
+        if r is None:
+            continue
+        L.append(_row([f"σ_y, {tname} tape (kPa)", f"{r['sigma_y_Pa'] / 1e3:.1f}"]
+                      + _judge(PAPER["sigma_y"], r["sigma_y_Pa"], out, scale=1e3)))
+        L.append(_row([f"rigid roller: peak wall rate, {tname} tape (1/s)", f"{r['rigid_peak_wall_rate_1_per_s']:.4g}"]
+                      + _judge(PAPER["rates_under_roller"], r["rigid_peak_wall_rate_1_per_s"], out)))
+    L.append("")
+    w = p["windows"]
+    names = list(w)
+    width = w[names[0]].get("tape_width_m", c["widths"][0]) if names else c["widths"][0]
+    tape = f"{width * 1e3:g} mm"
+    crit = p.get("critical_speed_m_per_s") or {}
+    if crit:
+        lo, hi = p.get("critical_speed_bracket_m_per_s", (1e-5, 10.0))
+
+        def speed(v):
+            if v is None:
+                return f"none down to {lo:g} m/s"
+            return f"≥ {hi:g} m/s (the top of the search)" if v >= hi else f"{v:.4g} m/s"
+
+        L += [f"Highest placement speed at which one pass at {c['pressure'] / 1e3:g} kPa brings D_ic to 1, "
+              f"{tape} tape: " + "; ".join(f"{k} {speed(v)}" for k, v in crit.items()) + ".", ""]
+    if any(x["required_pressure_Pa"] is not None for x in w.values()):
+        p_lo = p.get("required_pressure_bracket_Pa", (1e3, None))[0]
+        top = p.get("required_pressure_bracket_Pa", (None, None))[1]
+        dash = (f"not reached up to {top / 1e3:.0f} kPa, the most the roller's Hertz footprint carries (a/R = 0.5)"
+                if c["roller"]["contact_length"] is None else f"not reached up to {top / 1e6:g} MPa")
+        L += [f"Least pressure for D_ic = 1 in one pass, window of the {tape} tape (–: {dash}):", "",
+              "| speed (m/s) | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+        for i, U in enumerate(w[names[0]]["speeds_m_per_s"]):
+            cells = []
+            for n in names:
+                rp = w[n]["required_pressure_Pa"]
+                if rp is None or not np.isfinite(rp[i]):
+                    cells.append("–")
+                else:
+                    cells.append(f"≤ {p_lo / 1e3:g} kPa" if rp[i] <= p_lo else f"{rp[i] / 1e3:.1f} kPa")
+            L.append(f"| {U:.4g} | " + " | ".join(cells) + " |")
         L.append("")
-    L += ["## Files", ""] + [f"* `{Path(f).relative_to(res.out) if Path(f).is_relative_to(res.out) else f}`"
-                             for f in res.files] + [""]
-    path = res.out / "report.md"
+    L += ["Thin-film error at the default sub-step: about 1e-5 in h and D_ic (docs/results/macro.md).", ""]
+    L += [f"Process window of the {tape} tape:", ""] + _figure("window.png", "window", missing)
+    L += [f"One pass of the {tape} tape:", ""] + _figure("pass.png", "pass", missing)
+    return L
+
+
+def _fe(res) -> list[str]:
+    if res.fe is None:
+        return []
+    sc = res.scene
+    L = ["## FE cross-section, one rigid-roller pass", ""]
+    for k, v in res.computed.get("fe", {}).items():
+        L.append(f"* {k}: {v}")
+    L.append("* known errors: the FE/thin-film ladders and the regularisation error against m are on "
+             "docs/results/fe_squeeze.md")
+    if sc["fe"]["fields"]:
+        L.append("* fields for ParaView: `fields/`")
+    return L + [""]
+
+
+def _files(res) -> list[str]:
+    L = ["## Files", ""] + [f"* `{Path(f).relative_to(res.out) if Path(f).is_relative_to(res.out) else f}`"
+                            for f in res.files]
+    missing = getattr(res, "figures_missing", {}) or {}
+    if missing:
+        L += ["", "Figures not drawn (the run went on; the log has the traceback with `--verbose`):", ""]
+        L += [f"* `{name}`: {why}" for name, why in missing.items()]
+    return L + [""]
+
+
+def _section(name, build, *args) -> list[str]:
+    """One section; if it cannot be written the report says so and goes on."""
+    try:
+        return build(*args)
+    except Exception as e:  # noqa: BLE001 - one section is never worth the report
+        log.warning("report: the %s section could not be written: %s: %s", name, type(e).__name__, e,
+                    exc_info=log.isEnabledFor(logging.DEBUG))
+        return [f"## {name}", "", f"*This section could not be written ({type(e).__name__}: {e}); the results are in "
+                "the files below.*", ""]
+
+
+def write_report(res) -> Path:
+    """Write ``res.out/report.md`` (atomically) and return its path. ``res`` is a
+    :class:`~macro.pipeline.RunResult`; the effective scene is written by
+    :func:`write_effective_scene` (``run_scene`` does both)."""
+    from micro.io import atomic_path
+
+    missing = getattr(res, "figures_missing", {}) or {}
+    L = _section("Scene", _head, res)
+    L += _section("Assumptions", _assumptions, res)
+    L += _section("Computed and cached", _computed, res)
+    L += _section("Melt", _melt, res)
+    L += _section("Two-fibre model", _two_fibre, res, missing)
+    L += _section("Rheology table", _table, res, missing)
+    L += _section("The tape under the roller", _process, res, missing)
+    L += _section("FE cross-section", _fe, res)
+    L += _section("Files", _files, res)
+    L += [BAND_RULES, ""]
+    path = Path(res.out) / "report.md"
+    text = "\n".join(L)
+    text = re.sub(r"\n{3,}", "\n\n", text)
     with atomic_path(path) as tmp:
-        tmp.write_text("\n".join(L))
+        tmp.write_text(text)
     return path

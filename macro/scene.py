@@ -277,6 +277,7 @@ class Scene:
     data: dict
     source: str
     text: str = field(default="", repr=False)
+    overrides: tuple = ()  # the settings override() applied, "section.key=VALUE", in order
 
     @property
     def name(self) -> str:
@@ -372,6 +373,7 @@ def override(scene: Scene, settings) -> Scene:
 
     raw = tomllib.loads(scene.text) if scene.text else {}
     raw = _copy.deepcopy(raw)
+    settings = list(settings)
     for item in settings:
         if isinstance(item, str):
             if "=" not in item:
@@ -396,7 +398,9 @@ def override(scene: Scene, settings) -> Scene:
                 raise SceneError(f"{scene.source}: override {key!r}: {part} is not a section")
         node[parts[-1]] = value
     text = _dump_toml(raw)
-    return parse_scene(text, scene.source)
+    out = parse_scene(text, scene.source)
+    out.overrides = (*scene.overrides, *(s.strip() if isinstance(s, str) else f"{s[0]}={s[1]!r}" for s in settings))
+    return out
 
 
 def _dump_toml(d: dict) -> str:
