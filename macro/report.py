@@ -367,7 +367,9 @@ def _assumptions(res) -> list[str]:
     L = ["## Assumptions", ""]
     melt = res.melt or {}
     if sc.needs_micro:
-        if melt.get("fitted_to"):
+        if not melt:  # no melt ran (the two-fibre model without polymer)
+            pass
+        elif melt.get("fitted_to"):
             L.append(f"* **Isothermal**: the melt is the `{melt.get('law')}` law fitted to "
                      f"`{Path(melt['fitted_to']).name}`, at the one temperature of those data, everywhere and "
                      "throughout; no heating or cooling.")
@@ -378,8 +380,15 @@ def _assumptions(res) -> list[str]:
             L.append("* **Isothermal 380 °C**: the melt is PEEK at 380 °C (the shipped calibration, fitted to a "
                      f"reconstruction of the paper's curve, not to measured points: {DOC_MELT_DATA.split('#')[0]}) "
                      "everywhere and throughout; no heating or cooling.")
-        L.append("* The fibre-scale models are 2D plane strain, per 1 µm of fibre, with rigid fibres and the "
-                 "paper's friction (μ_f F_N = 0.01 µN per µm unless the scene says otherwise).")
+        fric = []
+        if sc.has("two_fibre"):
+            tf = sc["two_fibre"]
+            fric.append(f"two-fibre Coulomb friction μ_f F_N = {tf['mu_f'] * tf['F_N']:g} µN per µm")
+        if sc.has("rve"):
+            fric.append(f"RVE spring threshold F_s = {sc['rve']['F_s']:g} µN per µm" if sc["rve"]["springs"]
+                        else "RVE without springs")
+        L.append("* The fibre-scale models are 2D plane strain, per 1 µm of fibre, with rigid fibres; "
+                 + "; ".join(fric) + " (the paper: 0.01 µN per µm).")
     if sc.has("table") and sc["table"]["source"] != "rve":
         L.append("* **Isothermal 380 °C**: the table's RVE runs are PEEK at 380 °C (the shipped calibration), "
                  "and the process models take that law at every point of the tape."

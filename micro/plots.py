@@ -123,7 +123,8 @@ def plot_two_fibre(results: dict, path, path_curves: dict | None = None) -> Path
     for ax in (a, b, c, d, f):
         ax.set_xlabel("strain rate γ̇ (1/s)")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:  # e.g. no polymer: nothing in (6c), (6d)
+            ax.legend(fontsize=7)
     if path_curves is not None:
         e.plot(path_curves["x"] - path_curves["x"][0], path_curves["F_x_coulomb"], "C0-", label="F_x with friction")
         e.plot(path_curves["x"] - path_curves["x"][0], path_curves["F_x_spring"], "C3--", label="F_x with spring (no friction)")
