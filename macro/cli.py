@@ -7,7 +7,9 @@
     cfpeek run paper --set rve.mesh=coarse --set 'rve.seeds=[0]'   # with overrides
     cfpeek show TABLE.h5 [--plot PNG]   # a rheology table's summary (and plot)
     cfpeek law TABLE.h5 --rates ...     # the macro law of a table at given rates
+    cfpeek --version                    # the installed version
     mpiexec -n N cfpeek run SCENE       # the sweeps split over N ranks, one table
+    python -m cfpeek ...                # the same command line as a module
 
 Exit status: 0 on success, 2 for a bad scene, table or argument (one line naming the
 problem), 1 when a run fails. ``--quiet`` keeps only warnings, ``--verbose`` shows
@@ -21,15 +23,30 @@ import logging
 import sys
 from pathlib import Path
 
-__all__ = ["main"]
+__all__ = ["main", "version"]
 
 log = logging.getLogger("cfpeek")
+
+
+def version() -> str:
+    """The installed version of the ``cfpeek`` distribution (its metadata), or the
+    library's own ``micro.__version__`` when it runs from a checkout that is not installed."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("cfpeek")
+    except PackageNotFoundError:
+        from micro import __version__
+
+        return __version__
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cfpeek", description="CF/PEEK tape in ATP: micro rheology to macro squeeze flow.")
     p.add_argument("--quiet", "-q", action="store_true", help="warnings and errors only")
     p.add_argument("--verbose", "-v", action="store_true", help="debug logging")
+    p.add_argument("--version", action="version", version=f"cfpeek {version()}")
     common = argparse.ArgumentParser(add_help=False)  # the same flags after the command
     common.add_argument("--quiet", "-q", action="store_true", default=argparse.SUPPRESS, help="warnings and errors only")
     common.add_argument("--verbose", "-v", action="store_true", default=argparse.SUPPRESS, help="debug logging")
