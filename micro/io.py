@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_path", "write_json", "read_commented_csv", "write_h5_record", "read_h5_record"]
+__all__ = ["atomic_path", "write_json", "read_commented_csv", "decode_utf8", "write_h5_record", "read_h5_record"]
 
 
 def _umask() -> int:
@@ -64,24 +64,54 @@ def write_json(path, obj) -> Path:
 
 def read_commented_csv(path, what: str = "data") -> tuple[list[str], list[list[str]]]:
     """Read a CSV whose ``#`` lines are comments: returns (comment texts, rows), blank
-    lines skipped. Raises ``FileNotFoundError`` naming ``what`` if the file is missing."""
+    lines skipped. The text is UTF-8 (a byte-order mark is allowed, as spreadsheets
+    write it).
+
+    Raises:
+        FileNotFoundError: no such file (the message names ``what`` and the path).
+        DataError: the file is not UTF-8 text, cannot be read, or is not CSV.
+    """
     import csv
+
+    from .errors import DataError
 
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{what} file not found: {path}")
+    try:
+        text = decode_utf8(path, path.read_bytes(), what)
+    except OSError as e:
+        raise DataError(path, f"cannot read the {what} file: {e.strerror or e}") from None
     comments: list[str] = []
     rows: list[list[str]] = []
-    with path.open(newline="") as fh:
-        for line in fh:
-            s = line.strip()
-            if not s:
-                continue
-            if s.startswith("#"):
-                comments.append(s.lstrip("#").strip())
-            else:
+    for n, line in enumerate(text.splitlines(), start=1):
+        s = line.strip()
+        if not s:
+            continue
+        if s.startswith("#"):
+            comments.append(s.lstrip("#").strip())
+        else:
+            try:
                 rows.append(next(csv.reader([s])))
+            except csv.Error as e:
+                raise DataError(path, f"line {n}: not CSV ({e})") from None
     return comments, rows
+
+
+def decode_utf8(path, data: bytes, what: str = "data") -> str:
+    """``data`` (the bytes of the file ``path``) as UTF-8 text, a leading byte-order mark
+    dropped; a :class:`~micro.errors.DataError` naming the file, the line and the byte
+    if it is not UTF-8."""
+    from .errors import DataError
+
+    if data.startswith(b"\xef\xbb\xbf"):  # the UTF-8 byte-order mark
+        data = data[3:]
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = data[: e.start].count(b"\n") + 1
+        raise DataError(path, f"the {what} file is not UTF-8 text (byte 0x{data[e.start]:02x} on line {line}); "
+                              "save it as UTF-8") from None
 
 
 def write_h5_record(path, kind: str, *, arrays: dict, units: dict, meta: dict, attrs: dict | None = None) -> None:

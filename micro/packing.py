@@ -247,15 +247,21 @@ def nna_packing(*, Lx: float = 40.0, Ly: float = 40.0, volume_fraction: float = 
 
 PACKING_COLUMNS = ("x_um", "y_um", "d_um")
 
+#: The header keys of a packing CSV (``# Lx_um=40 Ly_um=40 periodic=10 clearance_um=0.01``).
+HEADER_KEYS = ("Lx_um", "Ly_um", "periodic", "clearance_um")
+#: The values ``periodic`` takes: a digit for x, then one for y (1: periodic).
+PERIODIC_VALUES = {"10": (True, False), "11": (True, True), "01": (False, True), "00": (False, False)}
+_DEFAULT_CLEARANCE = 0.01  # µm, the paper's d_cl
+
 
 def write_packing_csv(cell: PeriodicCell, path) -> Path:
     """Write a packing: a ``# Lx_um=… Ly_um=… periodic=… clearance_um=…`` line, then
-    the columns x_um, y_um, d_um (atomically)."""
+    the columns x_um, y_um, d_um (µm; atomically)."""
     from .io import atomic_path
 
     path = Path(path)
     with atomic_path(path) as tmp:
-        with tmp.open("w", newline="") as fh:
+        with tmp.open("w", newline="", encoding="utf-8") as fh:
             fh.write(f"# Lx_um={cell.Lx!r} Ly_um={cell.Ly!r} periodic={int(cell.periodic[0])}{int(cell.periodic[1])} "
                      f"clearance_um={cell.clearance!r}\n")
             w = csv.writer(fh)
@@ -265,50 +271,114 @@ def write_packing_csv(cell: PeriodicCell, path) -> Path:
     return path
 
 
+def _header(path, comments) -> dict:
+    """The header keys of a packing file: a comment line that holds one of
+    :data:`HEADER_KEYS` as ``key=value`` is a header line, and every token in it must be
+    one (other comment lines are free text). Values are checked here, the key named."""
+    from .errors import DataError
+
+    allowed = ", ".join(HEADER_KEYS)
+    meta: dict = {}
+    for line in comments:
+        tokens = line.split()
+        if not any(t.split("=", 1)[0] in HEADER_KEYS for t in tokens if "=" in t):
+            continue
+        for tok in tokens:
+            key, eq, value = tok.partition("=")
+            if not eq or key not in HEADER_KEYS:
+                raise DataError(path, f"header: {tok!r} is not key=value with a key of {allowed}")
+            if key in meta:
+                raise DataError(path, f"header: {key} is given twice")
+            if key == "periodic":
+                if value not in PERIODIC_VALUES:
+                    raise DataError(path, f"header: periodic={value!r} is not one of {', '.join(PERIODIC_VALUES)} "
+                                          "(a digit for x, then one for y, 1 = periodic; the RVE's platens need 10)")
+                meta[key] = PERIODIC_VALUES[value]
+                continue
+            try:
+                v = float(value)
+            except ValueError:
+                v = math.nan
+            if not (math.isfinite(v) and v > 0):
+                raise DataError(path, f"header: {key}={value!r} must be a positive number (µm)")
+            meta[key] = v
+    return meta
+
+
 def read_packing_csv(path, *, Lx: float | None = None, Ly: float | None = None, periodic=None,
                      clearance: float | None = None) -> PeriodicCell:
-    """Read a packing a user brings: columns x_um, y_um, d_um, and the cell size either
-    in a ``# Lx_um=… Ly_um=…`` header line or as arguments (arguments win). The cell is
-    validated (overlaps, clearance, fibres leaving a non-periodic side, periodic
-    images) with errors that name the fibres.
+    """Read a packing a user brings (µm).
+
+    The file (UTF-8 text)::
+
+        # Lx_um=40 Ly_um=40 periodic=10 clearance_um=0.01
+        x_um,y_um,d_um
+        20.0,3.1,5.2
+        ...
+
+    The header line (optional when the arguments give the cell size) holds the cell size
+    ``Lx_um``, ``Ly_um`` (positive, µm), ``periodic`` (``10``: East/West, what the RVE's
+    platens need; ``11``, ``01``, ``00``; default ``10``) and the contact clearance
+    ``clearance_um`` (positive, µm, default 0.01); no other keys. Other ``#`` lines are
+    comments. Then one row per fibre: centre (x_um, y_um) and diameter d_um. A fibre
+    crossing a periodic side may be given on either side. Arguments win over the header.
+    The cell is validated (overlaps, clearance, fibres leaving a non-periodic side,
+    periodic images) with errors that name the fibres.
 
     Raises:
-        FileNotFoundError, ValueError (bad columns or numbers), GeometryError.
+        FileNotFoundError: no such file.
+        DataError: a header key, the columns, a row or a number is wrong, or the file is
+            not UTF-8 text (the message names the file and the key, row or column).
+        GeometryError: the fibres do not fit the cell (the message names the file and
+            the fibres).
     """
+    from .errors import DataError
     from .io import read_commented_csv
 
     path = Path(path)
     comments, rows = read_commented_csv(path, "packing")
-    meta: dict = {}
-    for line in comments:
-        for tok in line.split():
-            if "=" in tok:
-                k, v = tok.split("=", 1)
-                meta[k] = v
+    meta = _header(path, comments)
     if not rows or [h.strip() for h in rows[0]] != list(PACKING_COLUMNS):
-        raise ValueError(f"{path}: the header must be {','.join(PACKING_COLUMNS)}, got {rows[0] if rows else 'nothing'}")
+        raise DataError(path, f"the column header must be {','.join(PACKING_COLUMNS)}, got "
+                              f"{','.join(rows[0]) if rows else 'nothing'}")
     vals = []
     for n, row in enumerate(rows[1:], start=2):
         if len(row) != 3:
-            raise ValueError(f"{path}: data row {n} has {len(row)} fields, expected 3")
+            raise DataError(path, f"data row {n} has {len(row)} fields, expected 3 ({','.join(PACKING_COLUMNS)})")
         try:
             vals.append([float(v) for v in row])
         except ValueError:
-            raise ValueError(f"{path}: data row {n}: not a number in {row}") from None
-    try:
-        Lx = float(meta["Lx_um"]) if Lx is None else float(Lx)
-        Ly = float(meta["Ly_um"]) if Ly is None else float(Ly)
-    except KeyError:
-        raise ValueError(f"{path}: give the cell size (Lx, Ly) as arguments or in a '# Lx_um=… Ly_um=…' line") from None
+            raise DataError(path, f"data row {n}: not a number in {','.join(row)}") from None
+
+    def arg(name, value, key):
+        if value is None:
+            return meta.get(key)
+        v = float(value)
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be a positive number (µm), got {value!r}")
+        return v
+
+    Lx, Ly = arg("Lx", Lx, "Lx_um"), arg("Ly", Ly, "Ly_um")
+    if Lx is None or Ly is None:
+        raise DataError(path, "give the cell size: a '# Lx_um=… Ly_um=…' header line, or the arguments Lx and Ly")
+    clearance = arg("clearance", clearance, "clearance_um")
+    clearance = _DEFAULT_CLEARANCE if clearance is None else clearance
     if periodic is None:
-        p = meta.get("periodic", "10")
-        periodic = (p[0] == "1", p[1] == "1")
-    clearance = float(meta.get("clearance_um", 0.01)) if clearance is None else float(clearance)
+        periodic = meta.get("periodic", PERIODIC_VALUES["10"])
+    periodic = tuple(bool(p) for p in periodic)
+    if len(periodic) != 2:
+        raise ValueError(f"periodic must be two booleans (x, y), got {periodic!r}")
     fibres = []
-    for n, (x, y, d) in enumerate(vals):
+    for n, (x, y, d) in enumerate(vals, start=2):
         if periodic[0]:
             x %= Lx
         if periodic[1]:
             y %= Ly
-        fibres.append(Fibre(x, y, d))
-    return PeriodicCell(Lx, Ly, tuple(fibres), tuple(periodic), clearance)
+        try:
+            fibres.append(Fibre(x, y, d))
+        except GeometryError as e:
+            raise DataError(path, f"data row {n}: {e}") from None
+    try:
+        return PeriodicCell(Lx, Ly, tuple(fibres), periodic, clearance)
+    except GeometryError as e:
+        raise GeometryError(f"{path}: {e} (fibre k is on data row k + 2)") from None

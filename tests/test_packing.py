@@ -1,5 +1,7 @@
 """RVE packings: the nearest-neighbour generator and packings a user brings."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -59,6 +61,57 @@ def test_bad_packing_files(tmp_path, text, kw, err, match):
     p.write_text(text)
     with pytest.raises(err, match=match):
         read_packing_csv(p, **kw)
+
+
+@pytest.mark.parametrize("header, match", [
+    ("Lx_um=20 Ly_um=20 periodic=1", "header: periodic='1' is not one of 10, 11, 01, 00"),  # was an IndexError
+    ("Lx_um=20 Ly_um=20 periodic=yes", "header: periodic='yes' is not one of 10, 11, 01, 00"),  # was non-periodic
+    ("Lx_um=nan Ly_um=20", "header: Lx_um='nan' must be a positive number"),  # blamed a fibre
+    ("Lx_um=20 Ly_um=0", "header: Ly_um='0' must be a positive number"),
+    ("Lx_um=20 Ly_um=20 clearance_um=abc", "header: clearance_um='abc' must be a positive number"),
+    ("Lx=20 Ly_um=20", "header: 'Lx=20' is not key=value with a key of Lx_um, Ly_um, periodic, clearance_um"),
+    ("Lx_um=20 Ly_um=20 Lx_um=30", "header: Lx_um is given twice"),
+])
+def test_packing_header_keys_are_parsed_strictly(tmp_path, header, match):
+    """A bad header value is blamed on its key, with the values it may take; the error
+    names the file (a DataError: the command line exits 2)."""
+    from micro.errors import DataError
+
+    p = tmp_path / "pack.csv"
+    p.write_text(f"# a packing made by hand, 2 fibres\n# {header}\nx_um,y_um,d_um\n5,10,5\n15,10,5\n")
+    with pytest.raises(DataError, match=re.escape(match)) as e:
+        read_packing_csv(p)
+    assert str(e.value).startswith(f"{p}: ") and e.value.path == p
+
+
+def test_packing_header_values_and_free_comments(tmp_path):
+    p = tmp_path / "pack.csv"
+    p.write_text("# made from micrograph 3, a=b is free text here\n# Lx_um=20 Ly_um=20 periodic=11 clearance_um=0.02\n"
+                 "x_um,y_um,d_um\n5,10,5\n15,10,5\n")
+    c = read_packing_csv(p)
+    assert (c.Lx, c.Ly, c.periodic, c.clearance) == (20.0, 20.0, (True, True), 0.02)
+    p.write_text("# Lx_um=20 Ly_um=20\nx_um,y_um,d_um\n5,10,5\n")
+    assert read_packing_csv(p).periodic == (True, False)  # the default: East/West
+    assert read_packing_csv(p, periodic=(False, False)).periodic == (False, False)  # arguments win
+
+
+@pytest.mark.parametrize("data, match", [
+    (b"\xef\xbb\xbf# Lx_um=20 Ly_um=20\nx_um,y_um,d_um\n5,10,5\n", None),  # a spreadsheet's byte-order mark
+    (b"# Lx_um=20 Ly_um=20 \xb5m\nx_um,y_um,d_um\n5,10,5\n", "not UTF-8 text (byte 0xb5 on line 1)"),
+    (b"# Lx_um=20 Ly_um=20\nx_um,y_um,d_um\n5,10,-5\n", "data row 2: fibre diameter d must be positive"),
+    (b"# Lx_um=20 Ly_um=20\nx_um,y_um,d_um\n5,10,inf\n", "data row 2: fibre d must be finite"),
+])
+def test_packing_file_encoding_and_values_name_the_file(tmp_path, data, match):
+    from micro.errors import DataError
+
+    p = tmp_path / "pack.csv"
+    p.write_bytes(data)
+    if match is None:
+        assert len(read_packing_csv(p).fibres) == 1
+        return
+    with pytest.raises(DataError, match=re.escape(match)) as e:
+        read_packing_csv(p)
+    assert str(e.value).startswith(f"{p}: ")
 
 
 def test_missing_packing_file():
