@@ -9,6 +9,19 @@ Every fit returns a :class:`FitResult` with the law, the residual and the optimi
 status; a fit that does not converge raises :class:`FitError` instead of returning
 parameters silently.
 
+Data that do not determine the law. A law's rate-dependence parameters (Cross λ, m;
+Carreau–Yasuda λ, a, n; the Maxwell relaxation times) are fitted only when the data
+show that dependence: each fit is compared with the Newtonian law η = 10^mean(log10 η)
+by the Bayesian information criterion, BIC = N ln(RSS/N) + k ln N (N points, k
+parameters, RSS the sum of squared log10 residuals), and the Newtonian law is
+returned, with a logged warning and :attr:`FitResult.note`, when it is not worse. So
+constant data give η = the data, not, e.g., a Cross law with η₀ twice the data and
+m → 0 (which fits them exactly too: there the thinning parameters are undetermined).
+The criterion needs no noise level from the user and no threshold of ours: it weighs
+the misfit the extra parameters remove against their number. Repeated rates with
+different viscosities (repeat runs of a rheometer) are fitted as they are, each point
+one residual, and a warning names them (see :func:`fit`).
+
 The PEEK 380 °C parameters that ship as defaults (:func:`peek_380C`) were produced by
 these routines from :func:`peek_380C_data`; ``tests/test_calibration.py`` refits them
 and checks that the shipped numbers are what the fit gives.
@@ -16,6 +29,7 @@ and checks that the shipped numbers are what the fit gives.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 from importlib import resources
@@ -25,8 +39,8 @@ import numpy as np
 from scipy.optimize import least_squares, nnls
 from scipy.special import expit
 
-from .errors import RunError
-from .melt import CarreauYasuda, Cross, MeltLaw, MultiModeMaxwell, check_positive
+from .errors import DataError, InputError, RunError
+from .melt import CarreauYasuda, Cross, MeltLaw, MultiModeMaxwell, Newtonian, check_positive
 
 __all__ = [
     "FitError",
@@ -44,6 +58,8 @@ __all__ = [
     "PEEK_380C_MAXWELL",
     "PROTOCOL_STRAIN",
 ]
+
+log = logging.getLogger(__name__)
 
 RATE_COLUMN = "shear_rate_1_per_s"
 VISCOSITY_COLUMN = "viscosity_Pa_s"
@@ -67,12 +83,15 @@ class ViscosityData:
         g = np.asarray(self.gamma_dot, dtype=float).ravel()
         e = np.asarray(self.eta, dtype=float).ravel()
         if g.shape != e.shape:
-            raise ValueError(f"{RATE_COLUMN} has {g.size} values but {VISCOSITY_COLUMN} has {e.size}")
+            raise InputError(f"{RATE_COLUMN} has {g.size} values but {VISCOSITY_COLUMN} has {e.size}")
         if g.size < 2:
-            raise ValueError(f"viscosity data need at least 2 points, got {g.size}")
-        check_positive(RATE_COLUMN, g)
-        check_positive(VISCOSITY_COLUMN, e)
-        order = np.argsort(g)
+            raise InputError(f"viscosity data need at least 2 points, got {g.size}")
+        try:
+            check_positive(RATE_COLUMN, g)
+            check_positive(VISCOSITY_COLUMN, e)
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
+        order = np.argsort(g, kind="stable")
         object.__setattr__(self, "gamma_dot", g[order])
         object.__setattr__(self, "eta", e[order])
 
@@ -80,38 +99,47 @@ class ViscosityData:
 def read_viscosity_csv(path) -> ViscosityData:
     """Read a (γ̇, η) CSV file; comment lines (``#``) are kept as the source note.
 
+    The file (UTF-8 text, a byte-order mark allowed)::
+
+        # my rheometer, PEEK at 380 °C
+        shear_rate_1_per_s,viscosity_Pa_s
+        0.01,421.0
+        ...
+
+    Other columns are allowed and ignored; at least two rows, rates (1/s) and
+    viscosities (Pa·s) finite and positive, in any order.
+
     Raises:
         FileNotFoundError: the file does not exist.
-        ValueError: wrong or missing columns, a value that is not a number, NaN, or a
-            non-positive rate or viscosity; the message names the column, row and value.
+        DataError: wrong or missing columns, a value that is not a number, NaN, a
+            non-positive rate or viscosity, or a file that is not UTF-8 text; the message
+            names the file, and the column, row and value.
     """
     from .io import read_commented_csv
 
     path = Path(path)
     comments, rows = read_commented_csv(path, "viscosity data")
     if not rows:
-        raise ValueError(f"{path}: no header row (expected columns {RATE_COLUMN},{VISCOSITY_COLUMN})")
+        raise DataError(path, f"no header row (expected columns {RATE_COLUMN},{VISCOSITY_COLUMN})")
     header = [h.strip() for h in rows[0]]
     missing = [c for c in (RATE_COLUMN, VISCOSITY_COLUMN) if c not in header]
     if missing:
-        raise ValueError(
-            f"{path}: missing column(s) {', '.join(missing)}; found {header}; "
-            f"expected {RATE_COLUMN},{VISCOSITY_COLUMN}"
-        )
+        raise DataError(path, f"missing column(s) {', '.join(missing)}; found {','.join(header)}; "
+                              f"expected {RATE_COLUMN},{VISCOSITY_COLUMN}")
     ig, ie = header.index(RATE_COLUMN), header.index(VISCOSITY_COLUMN)
     g, e = [], []
     for k, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
-            raise ValueError(f"{path}: data row {k} has {len(row)} fields, header has {len(header)}")
+            raise DataError(path, f"data row {k} has {len(row)} fields, header has {len(header)}")
         for col, idx, out in ((RATE_COLUMN, ig, g), (VISCOSITY_COLUMN, ie, e)):
             try:
                 out.append(float(row[idx]))
             except ValueError:
-                raise ValueError(f"{path}: data row {k}, column {col}: not a number: {row[idx]!r}") from None
+                raise DataError(path, f"data row {k}, column {col}: not a number: {row[idx]!r}") from None
     try:
         return ViscosityData(np.array(g), np.array(e), source=" ".join(comments))
-    except ValueError as exc:
-        raise ValueError(f"{path}: {exc}") from None
+    except InputError as exc:
+        raise DataError(path, str(exc)) from None
 
 
 @dataclass(frozen=True)
@@ -119,13 +147,16 @@ class FitResult:
     """Outcome of a calibration.
 
     Attributes:
-        law: the fitted melt law.
+        law: the fitted melt law: of the kind asked for, or a
+            :class:`~micro.melt.Newtonian` law when the data show no rate dependence
+            (then ``note`` says so; see the module docstring).
         rms_log10: root-mean-square residual of log10 η (dimensionless; 0.01 ≈ 2.3 %).
         max_abs_log10: largest |log10 η_model − log10 η_data|.
         success: the optimiser's convergence flag (always True: failures raise).
         message: the optimiser's message.
         nfev: number of model evaluations.
         strain: the strain amplitude the law was fitted at (None: steady viscosity).
+        note: why the law is not of the kind asked for ("" when it is).
     """
 
     law: MeltLaw
@@ -136,6 +167,7 @@ class FitResult:
     nfev: int
     strain: float | None = None
     data_source: str = field(default="", repr=False)
+    note: str = ""
 
 
 def _as_data(data_or_gd, eta=None) -> ViscosityData:
@@ -163,19 +195,73 @@ def _finish(law: MeltLaw, data: ViscosityData, res, strain) -> FitResult:
     )
 
 
+def _warn_repeats(d: ViscosityData) -> None:
+    """Log a warning for every rate given more than once with different viscosities."""
+    g, e = d.gamma_dot, d.eta
+    same = np.flatnonzero(np.diff(g) == 0)  # sorted: repeats are neighbours
+    groups: dict = {}
+    for i in same:
+        groups.setdefault(g[i], set()).update((e[i], e[i + 1]))
+    for rate, etas in groups.items():
+        if len(etas) > 1:
+            lo, hi = min(etas), max(etas)
+            log.warning("viscosity data: the rate %g 1/s is given %d times with different viscosities (%s Pa·s, "
+                        "%.3g %% apart); each point is fitted as it is, so the law passes between them",
+                        rate, int(np.sum(g == rate)),
+                        ", ".join(f"{v:.6g}" for v in sorted(etas)), 100.0 * (hi / lo - 1.0))
+
+
+def _bic(rss: float, n: int, k: int) -> float:
+    return n * math.log(rss / n) + k * math.log(n)
+
+
+def _or_newtonian(kind: str, d: ViscosityData, full, k: int, strain=None) -> FitResult:
+    """``full()`` (the fit of the law ``kind``, k parameters) or, when the data do not
+    show the law's rate dependence, the Newtonian law (see the module docstring)."""
+    le = np.log10(d.eta)
+    ref = float(d.eta[0])
+    eta = ref * float(10.0 ** np.mean(np.log10(d.eta / ref)))  # 10^mean(log10 η); exactly the value of constant data
+    r_n = np.log10(d.eta / eta)  # the Newtonian law's residuals
+    n = le.size
+    floor = n * (n * np.finfo(float).eps * max(1.0, float(np.abs(le).max()))) ** 2  # rounding of the log10 values
+    rss_n = max(float(np.sum(r_n**2)), floor)
+    res = None
+    if rss_n > floor:  # constant data: nothing but η to fit
+        res = full()
+        if _bic(max(n * res.rms_log10**2, floor), n, k) < _bic(rss_n, n, 1):
+            return res
+    lo, hi = d.gamma_dot[0], d.gamma_dot[-1]
+    why = (f"one viscosity, {eta:.6g} Pa·s" if res is None else
+           f"viscosity {d.eta.min():.6g} to {d.eta.max():.6g} Pa·s; the {kind} fit's BIC is not better than the "
+           "Newtonian law's")
+    note = (f"the data show no rate dependence that a {kind} law resolves over {lo:g} to {hi:g} 1/s ({why}): "
+            f"its parameters cannot be determined from them; returning the Newtonian law eta = {eta:.6g} Pa·s")
+    log.warning("viscosity fit: %s", note)
+    return FitResult(law=Newtonian(eta), rms_log10=float(np.sqrt(np.mean(r_n**2))),
+                     max_abs_log10=float(np.max(np.abs(r_n))), success=True, message="Newtonian: mean of log10 eta",
+                     nfev=0 if res is None else res.nfev, strain=strain, data_source=d.source, note=note)
+
+
 def _plateau_guess(data: ViscosityData) -> float:
     k = max(1, data.eta.size // 4)
     return float(np.median(data.eta[:k]))
 
 
 def fit_cross(data, eta=None, *, max_nfev: int = 2000) -> FitResult:
-    """Fit a :class:`~micro.melt.Cross` law (η_inf = 0) to data.
+    """Fit a :class:`~micro.melt.Cross` law (η_inf = 0) to data, or return the
+    Newtonian law when the data show no shear thinning (see the module docstring).
 
     Args:
         data: :class:`ViscosityData`, a CSV path, or an array of rates (1/s) with
             ``eta`` (Pa·s).
+        max_nfev: the optimiser's budget of model evaluations.
     """
     d = _as_data(data, eta)
+    _warn_repeats(d)
+    return _or_newtonian("cross", d, lambda: _fit_cross(d, max_nfev), 3)
+
+
+def _fit_cross(d: ViscosityData, max_nfev: int) -> FitResult:
     lg, le = np.log(d.gamma_dot), np.log(d.eta)
     eta0 = _plateau_guess(d)
     half = d.gamma_dot[np.argmin(np.abs(d.eta - 0.5 * eta0))]
@@ -194,13 +280,23 @@ def fit_cross(data, eta=None, *, max_nfev: int = 2000) -> FitResult:
 
 
 def fit_carreau_yasuda(data, eta=None, *, max_nfev: int = 4000) -> FitResult:
-    """Fit a :class:`~micro.melt.CarreauYasuda` law (η_inf = 0) to data.
+    """Fit a :class:`~micro.melt.CarreauYasuda` law (η_inf = 0) to data, or return the
+    Newtonian law when the data show no shear thinning (see the module docstring).
 
-    Starts from the Cross fit, which is the Carreau–Yasuda law with a = m, n = 1 − m.
+    Starts from the Cross fit, which is the Carreau–Yasuda law with a = m, n = 1 − m;
+    data in which the Cross law (two thinning parameters) resolves no thinning do not
+    determine the Carreau–Yasuda law's three either, and give the Newtonian law here too.
     """
     d = _as_data(data, eta)
+    _warn_repeats(d)
+    start = _or_newtonian("carreau-yasuda", d, lambda: _fit_cross(d, 2000), 3)
+    if start.note:
+        return start
+    return _or_newtonian("carreau-yasuda", d, lambda: _fit_carreau_yasuda(d, start.law, max_nfev), 4)
+
+
+def _fit_carreau_yasuda(d: ViscosityData, start: Cross, max_nfev: int) -> FitResult:
     lg, le = np.log(d.gamma_dot), np.log(d.eta)
-    start = fit_cross(d).law
     n0 = min(max(1.0 - start.m, 1e-3), 1.0 - 1e-3)
     x0 = np.array([math.log(start.eta_0), math.log(start.lam), math.log(start.m), math.log(1.0 / n0 - 1.0)])
 
@@ -227,14 +323,26 @@ def fit_multimode_maxwell(
     the start-up transient: at rate γ̇ the strain ``strain`` is reached at
     t = strain/γ̇, before the modes with λ_i ≳ t have built up their stress.
 
+    Data whose start-up viscosity does not change with the rate give the Newtonian law
+    (the limit of modes much faster than strain/γ̇; see the module docstring).
+
     Args:
         n_modes: number of modes (the paper used four networks).
         strain: engineering strain at which the data are matched (default 1 %).
     """
     d = _as_data(data, eta)
     if int(n_modes) < 1:
-        raise ValueError(f"n_modes must be ≥ 1, got {n_modes!r}")
-    strain = float(check_positive("strain", strain))
+        raise InputError(f"n_modes must be ≥ 1, got {n_modes!r}")
+    try:
+        strain = float(check_positive("strain", strain))
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    _warn_repeats(d)
+    return _or_newtonian("maxwell", d, lambda: _fit_multimode_maxwell(d, int(n_modes), strain, max_nfev),
+                         2 * int(n_modes), strain)
+
+
+def _fit_multimode_maxwell(d: ViscosityData, n_modes: int, strain: float, max_nfev: int) -> FitResult:
     le = np.log(d.eta)
     # initial relaxation times spread over the time scales the data probe, t = strain/γ̇
     t_lo, t_hi = strain / d.gamma_dot.max(), strain / d.gamma_dot.min()
@@ -260,10 +368,23 @@ def fit_multimode_maxwell(
 
 
 def fit(kind: str, data, eta=None, **kw) -> FitResult:
-    """Fit the law named ``kind`` ('cross', 'carreau-yasuda' or 'maxwell') to data."""
+    """Fit the law named ``kind`` ('cross', 'carreau-yasuda' or 'maxwell') to data
+    (:class:`ViscosityData`, a CSV path, or rates in 1/s with ``eta`` in Pa·s).
+
+    Data that show no rate dependence give the Newtonian law, with
+    :attr:`FitResult.note` and a logged warning (see the module docstring).
+
+    Repeated rates with different viscosities are fitted, each point as it is, and a
+    warning (logging) names the rate and the spread. They are not refused: repeat
+    measurements at one rate are what rheometers give (repeat runs, up and down
+    sweeps), and least squares on log η is the right use of them, passing through their
+    geometric mean and weighting that rate by its number of points; refusing them would
+    make every user average by hand. A spread much larger than the rest of the misfit
+    is worth a look (a mistyped row), which is what the warning is for.
+    """
     fns = {"cross": fit_cross, "carreau-yasuda": fit_carreau_yasuda, "maxwell": fit_multimode_maxwell}
     if kind not in fns:
-        raise ValueError(f"unknown melt law {kind!r}; allowed: {', '.join(fns)}")
+        raise InputError(f"unknown melt law {kind!r}; allowed: {', '.join(fns)}")
     return fns[kind](data, eta, **kw)
 
 
@@ -306,7 +427,7 @@ def peek_380C(kind: str = "cross") -> MeltLaw:
         return CarreauYasuda(**PEEK_380C_CARREAU_YASUDA)
     if kind == "maxwell":
         return MultiModeMaxwell.from_viscosities(**PEEK_380C_MAXWELL)
-    raise ValueError(f"unknown melt law {kind!r}; allowed: cross, carreau-yasuda, maxwell")
+    raise InputError(f"unknown melt law {kind!r}; allowed: cross, carreau-yasuda, maxwell")
 
 
 def resolve_law(law) -> MeltLaw:

@@ -85,3 +85,69 @@ def test_unknown_law():
         fit("bingham", peek_380C_data())
     with pytest.raises(ValueError, match="unknown melt law"):
         peek_380C("bingham")
+
+
+# --- data that do not determine a law -------------------------------------------------------
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_constant_data_give_the_newtonian_law_of_the_data(kind, caplog):
+    """Constant data once gave a Cross law with eta_0 = 840 Pa·s (m → 0, twice the data)
+    and a Carreau-Yasuda fit that did not converge; now every fit returns η = the data,
+    says why in the note and in a warning."""
+    from micro.melt import Newtonian
+
+    g = np.logspace(-2, 3, 8)
+    with caplog.at_level("WARNING", logger="micro.calibration"):
+        r = fit(kind, g, np.full(8, 420.0))
+    assert isinstance(r.law, Newtonian) and r.law.eta0 == 420.0 and r.rms_log10 == 0.0
+    assert "no rate dependence" in r.note and "Newtonian law eta = 420 Pa·s" in r.note
+    assert any("no rate dependence" in m for m in caplog.messages)
+    np.testing.assert_array_equal(r.law.shear_viscosity(g, r.strain), 420.0)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_flat_data_with_scatter_give_the_newtonian_law_within_the_data(kind):
+    """Data scattered round a constant (±0.5 %, four significant figures) do not
+    determine the thinning parameters either: the law is Newtonian, inside the data."""
+    rng = np.random.default_rng(1)
+    g = np.logspace(-2, 3, 12)
+    eta = np.round(420.0 * (1 + 0.005 * rng.standard_normal(12)), 1)
+    r = fit(kind, g, eta)
+    assert r.law.kind == "newtonian" and eta.min() < r.law.eta0 < eta.max() and r.note
+
+
+def test_thinning_data_keep_their_law_and_no_note():
+    for kind in KINDS:
+        r = fit(kind, peek_380C_data())
+        assert r.law.kind == kind and r.note == ""
+
+
+def test_repeated_rates_with_different_viscosities_are_fitted_with_a_warning(caplog):
+    g = np.array([0.01, 0.1, 1.0, 1.0, 10.0, 100.0, 1000.0])
+    eta = 1000.0 / (1.0 + (2e-3 * g) ** 0.6)
+    eta[3] *= 1.1  # a repeat run 10 % higher
+    with caplog.at_level("WARNING", logger="micro.calibration"):
+        r = fit("cross", g, eta)
+    msgs = [m for m in caplog.messages if "given 2 times" in m]
+    assert len(msgs) == 1 and "the rate 1 1/s" in msgs[0] and "10 % apart" in msgs[0]
+    between = r.law.viscosity(1.0)
+    assert eta[2] < between < eta[3]  # the law passes between the two
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="micro.calibration"):
+        fit("cross", g, np.r_[eta[:3], eta[2], eta[4:]])  # an exact duplicate row: no word
+    assert not [m for m in caplog.messages if "given" in m]
+
+
+def test_bad_data_files_are_data_errors_naming_the_file(tmp_path):
+    from micro.errors import DataError
+
+    for data, match in ((b"rate,eta\n1,2\n", "missing column(s) shear_rate_1_per_s, viscosity_Pa_s; found rate,eta"),
+                        (b"shear_rate_1_per_s,viscosity_Pa_s\n1,4\xb52\n2,3\n", "not UTF-8 text (byte 0xb5 on line 2)"),
+                        (b"shear_rate_1_per_s,viscosity_Pa_s\n1,nan\n2,3\n", "viscosity_Pa_s must be finite")):
+        p = tmp_path / "melt.csv"
+        p.write_bytes(data)
+        with pytest.raises(DataError) as e:
+            read_viscosity_csv(p)
+        assert str(e.value).startswith(f"{p}: ") and match in str(e.value), str(e.value)
+    p.write_bytes(b"\xef\xbb\xbfshear_rate_1_per_s,viscosity_Pa_s\n1,400\n2,300\n")  # a spreadsheet's byte-order mark
+    assert read_viscosity_csv(p).eta.tolist() == [400.0, 300.0]
