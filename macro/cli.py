@@ -2,7 +2,7 @@
 
     cfpeek scenes                       # the built-in scenes
     cfpeek scene NAME                   # print a built-in scene's TOML (to copy and edit)
-    cfpeek check SCENE                  # validate a scene without running it
+    cfpeek check SCENE                  # validate a scene and the files it refers to, without running it
     cfpeek run SCENE [--out DIR]        # run it: tables, results, plots, fields, report.md
     cfpeek run paper --set rve.mesh=coarse --set 'rve.seeds=[0]'   # with overrides
     cfpeek show TABLE.h5 [--plot PNG]   # a rheology table's summary (and plot)
@@ -23,7 +23,7 @@ import logging
 import sys
 from pathlib import Path
 
-__all__ = ["main", "version"]
+__all__ = ["main", "version", "check_files"]
 
 log = logging.getLogger("cfpeek")
 
@@ -66,7 +66,7 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("scenes", help="list the built-in scenes")
     s = sub.add_parser("scene", help="print a built-in scene's TOML")
     s.add_argument("name")
-    c = sub.add_parser("check", help="validate a scene without running it")
+    c = sub.add_parser("check", help="validate a scene and read the files it refers to, without running it")
     c.add_argument("scene")
     c.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a value")
 
@@ -158,6 +158,50 @@ def _run(args) -> int:
     return 0
 
 
+def _check(args) -> int:
+    """Validate a scene and read the files it refers to as a run would (the melt data,
+    fitted; the table source, made into the law; the packings, checked as RVEs), the
+    first problem raised; nothing is computed or written."""
+    from .scene import load_scene, override
+
+    sc = load_scene(args.scene)
+    if args.set:
+        sc = override(sc, args.set)
+    notes = check_files(sc)
+    print(f"{sc.source}: ok ({', '.join(k for k in sc.data if isinstance(sc.data[k], dict))})")
+    for line in notes:
+        print(f"  {line}")
+    return 0
+
+
+def check_files(scene) -> list[str]:
+    """Read the files ``scene`` refers to as :func:`macro.pipeline.run_scene` would:
+    the ``[melt] data`` (read and fitted), the ``[table] source`` (read, and made into the
+    process law when a stage needs one) and the ``[rve] packings`` (read, and checked as
+    RVEs of the scene's loading). Returns one line per file read; raises the first
+    problem (an :class:`~micro.errors.InputError` naming the file: exit 2)."""
+    from . import pipeline
+
+    out = []
+    m = scene.data.get("melt", {})
+    if m.get("data") is not None and m.get("law") != "newtonian":
+        _, info = pipeline._melt_law(scene)
+        fitted = f"{info['law']} law, rms {info['rms_log10']:.2g} in log10 eta"
+        out.append(f"[melt] data {info['fitted_to']}: " + (f"{fitted}; {info['note']}" if info.get("note") else fitted))
+    if scene.has("rve") and scene["rve"]["packings"]:
+        for (name, cell), p in zip(pipeline._packings(scene).items(), scene["rve"]["packings"]):
+            out.append(f"[rve] packings {p}: {len(cell.fibres)} fibres in {cell.Lx:g} × {cell.Ly:g} µm "
+                       f"(volume fraction {cell.volume_fraction:.3f}), runs as {name!r}")
+    src = scene.table_source()
+    if src not in (None, "rve"):
+        table, where = pipeline._table(scene, None)
+        for stage in ("process", "fe"):
+            if scene.has(stage):
+                pipeline._laws(scene, table, stage)
+        out.append(f"[table] source {where}: {table.n_runs} arrangement(s), {table.gamma_dot.size} rates")
+    return out
+
+
 def _rank() -> int:
     mod = sys.modules.get("micro._dolfinx")
     return mod.MPI.COMM_WORLD.rank if mod is not None else 0
@@ -182,13 +226,7 @@ def main(argv=None) -> int:
             print(ref.read_text(), end="")
             return 0
         if args.command == "check":
-            sc = load_scene(args.scene)
-            if args.set:
-                from .scene import override
-
-                sc = override(sc, args.set)
-            print(f"{sc.source}: ok ({', '.join(k for k in sc.data if isinstance(sc.data[k], dict))})")
-            return 0
+            return _check(args)
         if args.command == "show":
             return _show(args)
         if args.command == "law":

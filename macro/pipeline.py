@@ -97,8 +97,12 @@ def _melt_law(scene: Scene):
         p = Path(m["data"])
         if not p.is_file():
             raise SceneError(f"{scene.source}: [melt] data: no such file {p}")
-        res = fit(m["law"], p)
-        return res.law, {"law": m["law"], "fitted_to": str(p), "parameters": res.law.parameters()}
+        res = fit(m["law"], p)  # a bad file is a DataError naming it
+        info = {"law": res.law.kind, "fitted_to": str(p), "parameters": res.law.parameters(),
+                "rms_log10": res.rms_log10}
+        if res.note:  # the data did not determine the law asked for: the Newtonian law of the data
+            info.update(asked=m["law"], note=res.note)
+        return res.law, info
     law = peek_380C(m["law"])
     return law, {"law": m["law"], "parameters": law.parameters()}
 
@@ -162,12 +166,55 @@ def _two_fibre(scene: Scene, law, cache: Path, comm, progress: bool) -> tuple[di
     return out, info
 
 
+def _rve_setup_kw(c: dict) -> dict:
+    return {"springs": c["springs"], "F_s": c["F_s"], "loading": c["loading"]}
+
+
+def _packing_names(paths) -> list[str]:
+    """The names the [rve] packings run under: each file's stem (characters other than
+    letters, digits, '.', '_', '-' made '_'), made unique by a suffix _2, _3, …"""
+    import re
+
+    names: list[str] = []
+    for p in paths:
+        base = re.sub(r"[^A-Za-z0-9._-]", "_", Path(p).stem) or "packing"
+        name, k = base, 2
+        while name in names:
+            name, k = f"{base}_{k}", k + 1
+        names.append(name)
+    return names
+
+
+def _packings(scene: Scene) -> dict:
+    """The [rve] packings, read as the run reads them: {name: PeriodicCell}, each checked
+    as an RVE of the scene's loading. A missing file is a SceneError naming the key; a
+    bad one a DataError (or GeometryError) naming the file."""
+    from micro.errors import DataError
+    from micro.packing import read_packing_csv
+    from micro.rve import RVESetup
+
+    c = scene["rve"]
+    out = {}
+    for name, p in zip(_packing_names(c["packings"]), c["packings"]):
+        p = Path(p)
+        if not p.is_file():
+            raise SceneError(f"{scene.source}: [rve] packings: no such file {p}")
+        cell = read_packing_csv(p)
+        try:
+            RVESetup(cell=cell, **_rve_setup_kw(c))
+        except ValueError as e:  # GeometryError included: no North/South fibres, a periodicity the loading refuses
+            raise DataError(p, f"cannot be the RVE of [rve] loading = {c['loading']!r}: {e}") from None
+        out[name] = cell
+    return out
+
+
 def _rve(scene: Scene, law, cache: Path, comm, progress: bool):
     from micro.rve import run_arrangements
 
     c = scene["rve"]
     rates = expand_rates(c["rates"])
-    setup_kw = {"springs": c["springs"], "F_s": c["F_s"], "loading": c["loading"]}
+    setup_kw = _rve_setup_kw(c)
+    cells = _packings(scene)  # the user's packings, beside the seeds; their cache entries are keyed on the fibres
     key = _digest({"rve": setup_kw, "law": law.parameters(), "mesh": c["mesh"], "analysis": c["analysis"],
                    "n_steps": c["n_steps"] if c["analysis"] == "transient" else 0})
     folder = cache / "rve" / key
@@ -176,8 +223,11 @@ def _rve(scene: Scene, law, cache: Path, comm, progress: bool):
         raise SceneError(f"{scene.source}: [rve] group_size = {gs} does not divide the {comm.size} MPI ranks")
     runs, info = run_arrangements(c["seeds"], law=law, rates=rates, mesh=c["mesh"], analysis=c["analysis"],
                                   n_steps=c["n_steps"], setup_kw=setup_kw, out_dir=folder, group_size=gs, comm=comm,
-                                  show_progress=progress)
-    info = {**info, "cache": str(folder)}
+                                  show_progress=progress, cells=cells)
+    labels = list(c["seeds"]) + list(cells)
+    for r, name, p in zip(runs[len(c["seeds"]):], cells, c["packings"]):
+        r.provenance["packing"] = {"name": name, "file": str(p)}
+    info = {**info, "cache": str(folder), "arrangements": labels}
     return runs, info
 
 
@@ -399,9 +449,11 @@ def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = Tru
         res.wall_s["rve"] = time.perf_counter() - t0
 
         def write_rve():
-            for s, r in zip(scene["rve"]["seeds"], res.rve):
-                r.save(out / f"rve_seed{s}.h5")
-                res.files.append(out / f"rve_seed{s}.h5")
+            from micro.rve import arrangement_file
+
+            for s, r in zip(res.computed["rve"]["arrangements"], res.rve):  # seeds, then [rve] packings by name
+                r.save(out / arrangement_file(s))
+                res.files.append(out / arrangement_file(s))
 
         _on_rank0(comm, write_rve)
     if scene.has("table"):

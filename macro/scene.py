@@ -19,7 +19,8 @@ optional, and a stage whose section is absent is not run (nor imported)::
 
     [rve]                   # the 54-fibre RVE sweep (needs a linear melt law)
     mesh = "coarse"         # coarse | medium | fine | paper
-    seeds = [0, 1, 2, 3, 4]
+    seeds = [0, 1, 2, 3, 4]   # generated packings ([] by default when packings are given)
+    packings = ["my_packing.csv"]             # optional: packing CSVs of your own, beside the seeds
     rates = "paper"
     springs = true
     analysis = "quasi-steady"                 # quasi-steady | transient
@@ -77,7 +78,7 @@ class SceneError(InputError):
 
 # --- the schema ---------------------------------------------------------------------------
 # A field is (kind, default, extra): kind one of "str", "bool", "int", "int1", "float+", "float0",
-# "choice", "choices", "rates", "range", "ints", "floats+", "path"; REQUIRED marks a
+# "choice", "choices", "rates", "range", "ints", "floats+", "path", "paths"; REQUIRED marks a
 # field without a default.
 
 REQUIRED = object()
@@ -102,7 +103,8 @@ SCHEMA: dict = {
     },
     "rve": {
         "mesh": ("choice", "coarse", ("coarse", "medium", "fine", "paper")),
-        "seeds": ("ints", [0, 1, 2, 3, 4], None),
+        "seeds": ("ints", [0, 1, 2, 3, 4], None),  # [] by default when packings are given
+        "packings": ("paths", [], None),  # packing CSVs of one's own (micro.packing.read_packing_csv)
         "rates": ("rates", "paper", None),
         "springs": ("bool", True, None),
         "F_s": ("float0", 0.01, None),
@@ -203,10 +205,13 @@ def _check_value(src, path, kind, value, extra):
         if not isinstance(value, list) or not value or any(v not in extra for v in value):
             raise SceneError(f"{w}: must be a non-empty list of {', '.join(extra)}, got {value!r}")
         return list(dict.fromkeys(value))
-    if kind == "ints":
-        if not isinstance(value, list) or not value or any(not isinstance(v, int) or isinstance(v, bool) or v < 0
-                                                            for v in value):
+    if kind == "ints":  # (may be empty here; [rve] seeds is checked against packings in _cross_check)
+        if not isinstance(value, list) or any(not isinstance(v, int) or isinstance(v, bool) or v < 0 for v in value):
             raise SceneError(f"{w}: must be a non-empty list of whole numbers ≥ 0, got {value!r}")
+        return list(dict.fromkeys(value))
+    if kind == "paths":
+        if not isinstance(value, list) or any(not isinstance(v, str) or not v for v in value):
+            raise SceneError(f"{w}: must be a list of file paths (strings), got {value!r}")
         return list(dict.fromkeys(value))
     if kind == "floats+":
         if not isinstance(value, list) or not value or any(not num(v) or v <= 0 for v in value):
@@ -300,7 +305,14 @@ class Scene:
 
 
 def _cross_check(src, d):
+    if "rve" in d and not d["rve"]["seeds"] and not d["rve"]["packings"]:
+        raise SceneError(f"{src}: [rve] seeds: must be a non-empty list of whole numbers ≥ 0 (or give [rve] packings), "
+                         "got []")
     law = d.get("melt", {}).get("law", "maxwell")
+    if law == "newtonian" and d.get("melt", {}).get("data") is not None:
+        raise SceneError(f"{src}: [melt] data: the newtonian law takes its viscosity from [melt] eta, not from data; "
+                         "fit the data with law = \"maxwell\", \"cross\" or \"carreau-yasuda\" (constant data give "
+                         "the Newtonian law of the data)")
     if "rve" in d and law in ("cross", "carreau-yasuda"):
         raise SceneError(f"{src}: [rve] needs a linear melt law (maxwell or newtonian): the RVE's basis method "
                          f"does not take the shear-thinning {law!r} law ([melt] law)")
@@ -348,19 +360,23 @@ def parse_scene(text: str, source: str = "<scene>") -> Scene:
     for sec in _TOP_SECTIONS:
         if sec not in raw:
             data.pop(sec, None)
+    if "rve" in data and data["rve"]["packings"] and "seeds" not in raw["rve"]:
+        data["rve"]["seeds"] = []  # one's own packings replace the generated ones unless seeds are given too
     _cross_check(source, data)
     if "melt" not in data and any(s in data for s in ("two_fibre", "rve")):
         data["melt"] = _validate(source, SCHEMA["melt"], {}, ("melt",))
+    def beside_scene(path: str) -> str:  # a relative path is relative to the scene file
+        p = Path(path)
+        if not p.is_absolute() and source not in ("<scene>",) and not source.startswith("builtin:"):
+            p = Path(source).parent / p
+        return str(p)
+
     if data.get("melt", {}).get("data") is not None:
-        p = Path(data["melt"]["data"])
-        if not p.is_absolute() and source not in ("<scene>",) and not source.startswith("builtin:"):
-            p = Path(source).parent / p
-        data["melt"]["data"] = str(p)
+        data["melt"]["data"] = beside_scene(data["melt"]["data"])
     if "table" in data and data["table"]["source"] not in ("rve", "shipped"):
-        p = Path(data["table"]["source"])
-        if not p.is_absolute() and source not in ("<scene>",) and not source.startswith("builtin:"):
-            p = Path(source).parent / p
-        data["table"]["source"] = str(p)
+        data["table"]["source"] = beside_scene(data["table"]["source"])
+    if "rve" in data:
+        data["rve"]["packings"] = list(dict.fromkeys(beside_scene(p) for p in data["rve"]["packings"]))
     return Scene(data=data, source=source, text=text)
 
 
@@ -389,6 +405,9 @@ def override(scene: Scene, settings) -> Scene:
         if parts in (["melt", "data"], ["table", "source"]) and isinstance(value, str) \
                 and value not in ("rve", "shipped") and not Path(value).is_absolute():
             value = str(Path(value).resolve())  # a path given on the command line is relative to where it is run
+        if parts == ["rve", "packings"] and isinstance(value, list):
+            value = [str(Path(v).resolve()) if isinstance(v, str) and v and not Path(v).is_absolute() else v
+                     for v in value]
         node = raw
         for part in parts[:-1]:
             node = node.setdefault(part, {})
@@ -453,8 +472,23 @@ def builtin_path(name: str):
     return resources.files("macro.scenes") / f"{name}.toml"
 
 
+def _decode_scene(source: str, data: bytes) -> str:
+    """A scene file's bytes as text: UTF-8, as TOML requires, a leading byte-order mark
+    (some Windows editors write one) dropped; anything else is a SceneError naming the
+    file, the line and the byte."""
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = data[: e.start].count(b"\n") + 1
+        raise SceneError(f"{source}: the scene file is not UTF-8 text (byte 0x{data[e.start]:02x} on line {line}); "
+                         "TOML files are UTF-8: save it as UTF-8") from None
+
+
 def load_scene(scene) -> Scene:
-    """A scene from a built-in name, a TOML file path, or a Scene."""
+    """A scene from a built-in name, a TOML file path (UTF-8, with or without a
+    byte-order mark), or a Scene; a SceneError names the file and the problem."""
     if isinstance(scene, Scene):
         return scene
     s = str(scene)
@@ -463,10 +497,10 @@ def load_scene(scene) -> Scene:
         if not p.is_file():
             raise SceneError(f"{s}: no such scene file")
         try:
-            text = p.read_text()
+            data = p.read_bytes()
         except OSError as e:
             raise SceneError(f"{s}: cannot read the scene file: {e.strerror}") from None
-        return parse_scene(text, s)
+        return parse_scene(_decode_scene(s, data), s)
     ref = builtin_path(s)
     if not ref.is_file():
         raise SceneError(f"{s}: neither a scene file nor a built-in scene (built-in: {', '.join(builtin_scenes())})")

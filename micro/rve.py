@@ -677,10 +677,23 @@ def _inputs_key(setup: RVESetup, law: MeltLaw, mesh, analysis: str, n_steps: int
 _MESH_TAG = 7301
 
 
+def arrangement_file(label) -> str:
+    """The file name of one arrangement's sweep: a seed's, or a named packing's."""
+    return f"rve_seed{label}.h5" if isinstance(label, int) else f"rve_packing_{label}.h5"
+
+
 def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, analysis: str = "quasi-steady",
                      n_steps: int = 20, setup_kw: dict | None = None, out_dir=None, group_size: int | None = None,
-                     comm=None, show_progress: bool = True):
-    """The sweep for several packings (one per seed, :func:`rve_cell`), split over MPI.
+                     comm=None, show_progress: bool = True, cells: dict | None = None):
+    """The sweep for several packings (one per seed, :func:`rve_cell`, and one per
+    entry of ``cells``), split over MPI.
+
+    ``cells`` maps a name (letters, digits, '.', '_', '-') to a packing of one's own (a
+    :class:`~micro.geometry.PeriodicCell`, e.g. from
+    :func:`~micro.packing.read_packing_csv`); these run after the seeds, under their
+    names (``rve_packing_<name>.h5``; the setup's ``seed`` is −1), and ``seeds`` may then
+    be empty. A packing's cache entry is keyed on its fibres, so a changed packing under
+    the same name is computed again.
 
     The ranks of ``comm`` form groups of ``group_size`` (default: all ranks in one
     group, which then splits each mesh); the groups take the seeds in turn. With
@@ -692,9 +705,10 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
     factorisation, which is most of an arrangement's time.)
 
     Returns:
-        (results, info): the :class:`RVEResult` per seed (in the order given, on every
-        rank) and {'computed': seeds run at all, 'loaded': seeds taken whole from
-        ``out_dir``, 'rates_computed': {seed: number of rates run}}.
+        (results, info): the :class:`RVEResult` per seed, then per named packing (in the
+        order given, on every rank), and {'computed': seeds (names) run at all,
+        'loaded': seeds (names) taken whole from ``out_dir``, 'rates_computed': {seed
+        (name): number of rates run}}.
     """
     from pathlib import Path
 
@@ -705,10 +719,18 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
 
     comm = comm or MPI.COMM_WORLD
     seeds = [int(s) for s in seeds]
-    if not seeds:
-        raise ValueError("no seeds given")
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"a seed is given twice: {seeds}")
+    # packings of one's own: from here on a "seed" is an arrangement's label, an int seed or a packing's name
+    cells = dict(cells or {})
+    for name, cell in cells.items():
+        if not (isinstance(name, str) and name and all(ch.isalnum() or ch in "._-" for ch in name)):
+            raise ValueError(f"a packing's name must be letters, digits, '.', '_' or '-', got {name!r}")
+        if not isinstance(cell, PeriodicCell):
+            raise ValueError(f"packing {name!r} must be a micro.geometry.PeriodicCell, got {type(cell).__name__}")
+    seeds = seeds + list(cells)
+    if not seeds:
+        raise ValueError("no seeds (and no packings) given")
     gs = comm.size if group_size is None else int(group_size)
     if gs < 1 or comm.size % gs:
         raise ValueError(f"group_size must divide the {comm.size} ranks, got {group_size!r}")
@@ -718,18 +740,19 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
     out_dir = Path(out_dir) if out_dir is not None else None
     rates = np.atleast_1d(np.asarray(rates, dtype=float))
     name, spec = _mesh_spec(mesh)
-    setups = {seed: RVESetup(cell=rve_cell(seed), seed=seed, **(setup_kw or {})) for seed in seeds}
+    setups = {seed: RVESetup(cell=cells[seed], seed=-1, **(setup_kw or {})) if seed in cells else
+              RVESetup(cell=rve_cell(seed), seed=seed, **(setup_kw or {})) for seed in seeds}
     keys = {seed: _inputs_key(setups[seed], law_obj, mesh, analysis, n_steps) for seed in seeds}
     # what the cache holds, read once (by rank 0) for every seed
     old = {}
     if out_dir is not None and comm.rank == 0:
         for seed in seeds:
-            path = out_dir / f"rve_seed{seed}.h5"
+            path = out_dir / arrangement_file(seed)
             if path.is_file():
                 try:
                     r = RVEResult.load(path)
                 except Exception as e:  # noqa: BLE001 - an unreadable cache file is recomputed, on every rank
-                    log.warning("arrangement %d: cache file %s unreadable (%s); computing it again", seed, path, e)
+                    log.warning("arrangement %s: cache file %s unreadable (%s); computing it again", seed, path, e)
                     continue
                 if r.provenance.get("inputs_key") == keys[seed]:
                     old[seed] = r
@@ -794,7 +817,7 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
             if sub.rank == 0:  # the group's root writes and keeps it; its failure is the group's
                 try:
                     if out_dir is not None:
-                        res.save(out_dir / f"rve_seed{seed}.h5")
+                        res.save(out_dir / arrangement_file(seed))
                     mine[seed] = select_rates(res, rates)
                     computed.append(seed)
                     n_rates[seed] = int(todo[seed].size)
@@ -821,5 +844,5 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
         info["computed"] += c
         info["rates_computed"].update(nr)
     for seed in info["loaded"]:
-        log.info("arrangement %d: loaded from %s", seed, out_dir)
+        log.info("arrangement %s: loaded from %s", seed, out_dir)
     return [allres[s] for s in seeds], info

@@ -275,6 +275,12 @@ class RheologyTable:
             missing = [k for k in cls.ARRAYS if k not in h]
             if missing:
                 raise TableError(f"{path}: missing datasets {missing}")
-            arrays = {k: h[k][()] for k in cls.ARRAYS}
-            return cls(R_f_yield=float(h.attrs["R_f_yield"]), f_move_all=float(h.attrs["f_move_all"]),
-                       provenance=json.loads(h.attrs.get("provenance", "{}")), **arrays)
+            missing = [k for k in ("R_f_yield", "f_move_all") if k not in h.attrs]
+            if missing:
+                raise TableError(f"{path}: missing attributes {missing}")
+            try:  # an invalid value is the file's fault: name it
+                arrays = {k: h[k][()] for k in cls.ARRAYS}
+                return cls(R_f_yield=float(h.attrs["R_f_yield"]), f_move_all=float(h.attrs["f_move_all"]),
+                           provenance=json.loads(h.attrs.get("provenance", "{}")), **arrays)
+            except (ValueError, TypeError, OSError) as err:  # TableError (a ValueError), bad JSON, an unreadable dataset
+                raise TableError(f"{path}: {err}") from None

@@ -41,3 +41,52 @@ def test_licence_is_an_spdx_string_with_its_file():
 
     md = metadata("cfpeek")
     assert md["License-Expression"] == "MIT", "reinstall (make test does) after editing pyproject.toml"
+
+
+def _bad_table(tmp_path, name, edit):
+    import shutil
+
+    import h5py
+
+    from macro.data import shipped_table
+
+    p = tmp_path / name
+    shutil.copy(shipped_table(), p)
+    with h5py.File(p, "a") as h:
+        edit(h)
+    return p
+
+
+def test_every_bad_data_file_exits_2_naming_the_file(tmp_path):
+    """A CSV with wrong columns, a non-UTF-8 scene, a table missing a dataset or an
+    attribute, a bad packing header: exit 2 and one line naming the file (a CSV with
+    wrong columns, a non-UTF-8 scene and a table missing an attribute exited 1, a
+    BOM-prefixed scene was 'not valid TOML'). `cfpeek check` reads the files a scene refers
+    to, so it finds them before a run."""
+    d = tmp_path
+    (d / "cols.csv").write_text("rate,eta\n1,2\n3,4\n")
+    (d / "pack.csv").write_text("# Lx_um=12 Ly_um=16.8 periodic=1\nx_um,y_um,d_um\n3,2.8,5.2\n")
+    (d / "latin.toml").write_bytes(b'name = "x"\ndescription = "380 \xb0C"\n')
+    (d / "bom.toml").write_bytes(b'\xef\xbb\xbfname = "bom"\n[table]\nsource = "shipped"\n')
+    no_ds = _bad_table(d, "no_ds.h5", lambda h: h.__delitem__("eta_runs"))
+    no_attr = _bad_table(d, "no_attr.h5", lambda h: h.attrs.__delitem__("R_f_yield"))
+    (d / "melt.toml").write_text('name = "m"\n[melt]\nlaw = "cross"\ndata = "cols.csv"\n[two_fibre]\nrates = [1.0]\n')
+    (d / "rve.toml").write_text('name = "r"\n[rve]\npackings = ["pack.csv"]\n')
+    (d / "table.toml").write_text('name = "t"\n[table]\nsource = "no_attr.h5"\n[process]\n')
+    cases = [
+        (["check", d / "melt.toml"], "cols.csv: missing column(s) shear_rate_1_per_s, viscosity_Pa_s; found rate,eta"),
+        (["run", d / "melt.toml", "--out", d / "o"], "cols.csv: missing column(s)"),
+        (["check", d / "rve.toml"], "pack.csv: header: periodic='1' is not one of 10, 11, 01, 00"),
+        (["check", d / "latin.toml"], "latin.toml: the scene file is not UTF-8 text (byte 0xb0 on line 2)"),
+        (["check", d / "table.toml"], "no_attr.h5: missing attributes ['R_f_yield']"),
+        (["show", no_ds], "no_ds.h5: missing datasets ['eta_runs']"),
+        (["show", no_attr], "no_attr.h5: missing attributes ['R_f_yield']"),
+        (["law", no_attr], "no_attr.h5: missing attributes ['R_f_yield']"),
+    ]
+    for args, needle in cases:
+        p = _cli(args, cwd=d)
+        lines = p.stderr.strip().splitlines()
+        assert p.returncode == 2 and len(lines) == 1 and lines[0].startswith("cfpeek: error: "), (args, p.stderr)
+        assert needle in lines[0], (args, lines[0])
+    ok = _cli(["check", d / "bom.toml"], cwd=d)
+    assert ok.returncode == 0 and "[table] source shipped" in ok.stdout, ok.stderr

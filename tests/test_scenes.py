@@ -65,6 +65,11 @@ def test_every_builtin_scene_is_valid():
     ('name = "x"\n[two_fibre]\nn_steps = 0', "[two_fibre] n_steps: must be a whole number ≥ 1"),
     ('name = "x"\n[table]\nsource = "shipped"\n[fe]\nmesh_size = 0.8', "[fe] mesh_size: the element size"),
     ('name = = "x"', "not valid TOML"),
+    ('name = "x"\n[rve]\npackings = "a.csv"', "[rve] packings: must be a list of file paths"),
+    ('name = "x"\n[rve]\npackings = []\nseeds = []', "[rve] seeds: must be a non-empty list of whole numbers ≥ 0 "
+     "(or give [rve] packings)"),
+    ('name = "x"\n[melt]\nlaw = "newtonian"\ndata = "m.csv"', "[melt] data: the newtonian law takes its viscosity "
+     "from [melt] eta"),
 ])
 def test_bad_scenes_are_refused_with_the_key_named(text, message):
     with pytest.raises(SceneError) as e:
@@ -87,6 +92,32 @@ def test_overrides_are_validated_and_applied():
     rel = override(parse_scene('name = "x"\n[table]\nsource = "shipped"', "/some/dir/x.toml"),
                    ["table.source=t.h5"])
     assert rel["table"]["source"] == os.path.abspath("t.h5")  # relative to where the command runs
+
+
+def test_packings_key_paths_and_seeds(tmp_path):
+    """[rve] packings: paths relative to the scene file (or, with --set, to where it
+    runs); without seeds only the packings run, with seeds both do."""
+    import os
+
+    sc = parse_scene('name = "x"\n[rve]\npackings = ["p.csv", "/abs/q.csv", "p.csv"]\n', "/some/dir/x.toml")
+    assert sc["rve"]["packings"] == ["/some/dir/p.csv", "/abs/q.csv"] and sc["rve"]["seeds"] == []
+    both = parse_scene('name = "x"\n[rve]\nseeds = [3]\npackings = ["p.csv"]\n', "/some/dir/x.toml")
+    assert both["rve"]["seeds"] == [3] and both["rve"]["packings"] == ["/some/dir/p.csv"]
+    assert parse_scene('name = "x"\n[rve]\n', "x.toml")["rve"]["seeds"] == [0, 1, 2, 3, 4]
+    over = override(parse_scene('name = "x"\n[rve]\n', "/some/dir/x.toml"), ['rve.packings=["mine.csv"]'])
+    assert over["rve"]["packings"] == [os.path.abspath("mine.csv")] and over["rve"]["seeds"] == []
+
+
+def test_scene_file_encoding(tmp_path):
+    """A byte-order mark (some Windows editors write one) is dropped; a file that is not
+    UTF-8 is a SceneError naming the file and the line (both exited 1 before)."""
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b'\xef\xbb\xbfname = "bom"\n[table]\nsource = "shipped"\n')
+    assert load_scene(bom).name == "bom"
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(b'name = "x"\ndescription = "380 \xb0C"\n')
+    with pytest.raises(SceneError, match=r"latin\.toml: the scene file is not UTF-8 text \(byte 0xb0 on line 2\)"):
+        load_scene(latin)
 
 
 # --- the command line: exit codes and one-line errors ------------------------------------------
