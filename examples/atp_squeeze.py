@@ -1,7 +1,7 @@
 """ATP squeeze flow of a CF/PEEK tape under the roller: the table law against a Newtonian one.
 
     .venv/bin/python examples/atp_squeeze.py                 # the shipped paper-resolution table
-    .venv/bin/python examples/atp_squeeze.py --table results/default/rve/table.h5
+    .venv/bin/python examples/atp_squeeze.py --table results/default/table.h5   # the table `make run` writes
     .venv/bin/python examples/atp_squeeze.py --quick         # a 4 × 4 window: what the test runs
 
 The law is the paper's recommendation built from the RVE table (yield branch τ_y,max
