@@ -2,12 +2,14 @@
 
     cfpeek scenes                       # the built-in scenes
     cfpeek scene NAME                   # print a built-in scene's TOML (to copy and edit)
-    cfpeek check SCENE                  # validate a scene without running it
+    cfpeek check SCENE                  # validate a scene and the files it refers to, without running it
     cfpeek run SCENE [--out DIR]        # run it: tables, results, plots, fields, report.md
     cfpeek run paper --set rve.mesh=coarse --set 'rve.seeds=[0]'   # with overrides
     cfpeek show TABLE.h5 [--plot PNG]   # a rheology table's summary (and plot)
     cfpeek law TABLE.h5 --rates ...     # the macro law of a table at given rates
+    cfpeek --version                    # the installed version
     mpiexec -n N cfpeek run SCENE       # the sweeps split over N ranks, one table
+    python -m cfpeek ...                # the same command line as a module
 
 Exit status: 0 on success, 2 for a bad scene, table or argument (one line naming the
 problem), 1 when a run fails. ``--quiet`` keeps only warnings, ``--verbose`` shows
@@ -21,15 +23,30 @@ import logging
 import sys
 from pathlib import Path
 
-__all__ = ["main"]
+__all__ = ["main", "version", "check_files"]
 
 log = logging.getLogger("cfpeek")
+
+
+def version() -> str:
+    """The installed version of the ``cfpeek`` distribution (its metadata), or the
+    library's own ``micro.__version__`` when it runs from a checkout that is not installed."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("cfpeek")
+    except PackageNotFoundError:
+        from micro import __version__
+
+        return __version__
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cfpeek", description="CF/PEEK tape in ATP: micro rheology to macro squeeze flow.")
     p.add_argument("--quiet", "-q", action="store_true", help="warnings and errors only")
     p.add_argument("--verbose", "-v", action="store_true", help="debug logging")
+    p.add_argument("--version", action="version", version=f"cfpeek {version()}")
     common = argparse.ArgumentParser(add_help=False)  # the same flags after the command
     common.add_argument("--quiet", "-q", action="store_true", default=argparse.SUPPRESS, help="warnings and errors only")
     common.add_argument("--verbose", "-v", action="store_true", default=argparse.SUPPRESS, help="debug logging")
@@ -49,7 +66,7 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("scenes", help="list the built-in scenes")
     s = sub.add_parser("scene", help="print a built-in scene's TOML")
     s.add_argument("name")
-    c = sub.add_parser("check", help="validate a scene without running it")
+    c = sub.add_parser("check", help="validate a scene and read the files it refers to, without running it")
     c.add_argument("scene")
     c.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a value")
 
@@ -141,6 +158,50 @@ def _run(args) -> int:
     return 0
 
 
+def _check(args) -> int:
+    """Validate a scene and read the files it refers to as a run would (the melt data,
+    fitted; the table source, made into the law; the packings, checked as RVEs), the
+    first problem raised; nothing is computed or written."""
+    from .scene import load_scene, override
+
+    sc = load_scene(args.scene)
+    if args.set:
+        sc = override(sc, args.set)
+    notes = check_files(sc)
+    print(f"{sc.source}: ok ({', '.join(k for k in sc.data if isinstance(sc.data[k], dict))})")
+    for line in notes:
+        print(f"  {line}")
+    return 0
+
+
+def check_files(scene) -> list[str]:
+    """Read the files ``scene`` refers to as :func:`macro.pipeline.run_scene` would:
+    the ``[melt] data`` (read and fitted), the ``[table] source`` (read, and made into the
+    process law when a stage needs one) and the ``[rve] packings`` (read, and checked as
+    RVEs of the scene's loading). Returns one line per file read; raises the first
+    problem (an :class:`~micro.errors.InputError` naming the file: exit 2)."""
+    from . import pipeline
+
+    out = []
+    m = scene.data.get("melt", {})
+    if m.get("data") is not None and m.get("law") != "newtonian":
+        _, info = pipeline._melt_law(scene)
+        fitted = f"{info['law']} law, rms {info['rms_log10']:.2g} in log10 eta"
+        out.append(f"[melt] data {info['fitted_to']}: " + (f"{fitted}; {info['note']}" if info.get("note") else fitted))
+    if scene.has("rve") and scene["rve"]["packings"]:
+        for (name, cell), p in zip(pipeline._packings(scene).items(), scene["rve"]["packings"]):
+            out.append(f"[rve] packings {p}: {len(cell.fibres)} fibres in {cell.Lx:g} × {cell.Ly:g} µm "
+                       f"(volume fraction {cell.volume_fraction:.3f}), runs as {name!r}")
+    src = scene.table_source()
+    if src not in (None, "rve"):
+        table, where = pipeline._table(scene, None)
+        for stage in ("process", "fe"):
+            if scene.has(stage):
+                pipeline._laws(scene, table, stage)
+        out.append(f"[table] source {where}: {table.n_runs} arrangement(s), {table.gamma_dot.size} rates")
+    return out
+
+
 def _rank() -> int:
     mod = sys.modules.get("micro._dolfinx")
     return mod.MPI.COMM_WORLD.rank if mod is not None else 0
@@ -165,13 +226,7 @@ def main(argv=None) -> int:
             print(ref.read_text(), end="")
             return 0
         if args.command == "check":
-            sc = load_scene(args.scene)
-            if args.set:
-                from .scene import override
-
-                sc = override(sc, args.set)
-            print(f"{sc.source}: ok ({', '.join(k for k in sc.data if isinstance(sc.data[k], dict))})")
-            return 0
+            return _check(args)
         if args.command == "show":
             return _show(args)
         if args.command == "law":
