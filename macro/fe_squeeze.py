@@ -77,7 +77,7 @@ from micro.errors import RunError
 from .laws import LawError, ShearLaw
 
 __all__ = ["FEConvergenceError", "FESqueezeState", "FESqueezeHistory", "fe_squeeze", "fe_squeeze_under_gap",
-           "fe_squeeze_under_load"]
+           "fe_squeeze_under_load", "history_bytes"]
 
 log = logging.getLogger(__name__)
 
@@ -1048,12 +1048,33 @@ def _check_thinning(mt):
 
 
 def _check_history_args(t_end, n_steps, mesh_size, save_every):
+    from micro.resources import check_count
+
     t_end = _pos("t_end", t_end)
-    if not (isinstance(n_steps, (int, np.integer)) and n_steps >= 1):
-        raise LawError(f"n_steps must be an integer ≥ 1, got {n_steps!r}")
-    if not (isinstance(save_every, (int, np.integer)) and save_every >= 1):
-        raise LawError(f"save_every must be an integer ≥ 1, got {save_every!r}")
-    return t_end, int(n_steps), _check_mesh_size(mesh_size)
+    n_steps = check_count("n_steps", n_steps, error=LawError)
+    check_count("save_every", save_every, error=LawError)
+    return t_end, n_steps, _check_mesh_size(mesh_size)
+
+
+def history_bytes(n_steps: int, mesh_size: float, surface_refinement: int) -> int:
+    """The bytes (a lower bound) that an FE history of ``n_steps`` output steps holds on
+    each rank: per recorded step, its ten records (Python floats in lists), the free
+    surface (at least its initial points, two floats each, kept in the history and
+    joined again when saved), the prescribed gap's arrays (five floats) and the
+    history's ten arrays."""
+    import sys
+
+    n_fs = max(2, math.ceil(0.5 / (mesh_size / surface_refinement))) + 1  # _initial_surface's points
+    per_step = (10 * (8 + sys.getsizeof(1.0)) + (5 + 10) * 8 + sys.getsizeof(np.zeros((n_fs, 2)))
+                + 16 * n_fs)
+    return (n_steps + 1) * per_step
+
+
+def _check_history_memory(n_steps, mesh_size, surface_refinement, comm):
+    from micro.resources import check_memory
+
+    check_memory(f"n_steps = {n_steps} output steps (the FE squeeze history)",
+                 history_bytes(n_steps, mesh_size, surface_refinement), comm=comm, error=LawError)
 
 
 def fe_squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps: int = 20, gap_rate=None,
@@ -1069,12 +1090,16 @@ def fe_squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps
         W0: the initial half-width (m); the initial section is the rectangle 2W0 × gap(0).
         n_steps: output steps; each is cut into sub-steps that thin the tape by at most
             ``max_thinning`` × h (None: one sub-step per output step). A sub-step is two
-            remeshed solves (Heun), the end solve being the next one's start.
+            remeshed solves (Heun), the end solve being the next one's start. Refused
+            (LawError, with the GB it needs) if the history cannot fit in memory
+            (:func:`history_bytes`, every rank holding one).
         gap_rate: dh/dt (m/s) if known; else a central difference of ``gap``.
         mesh_size: element size in units of the current thickness h(t).
         m: Papanastasiou parameter (s), required for a yield-stress law.
         out_dir, save_every: XDMF fields, one file per saved step (every ``save_every``).
         h5_path: if given, the history is saved there (HDF5, atomically; rank 0).
+        progress: a bar over the output steps (:mod:`micro.progress`: rank 0 of a
+            terminal, once a run takes more than a second).
 
     Returns:
         :class:`FESqueezeHistory` (F: the load per unit depth on the roller, N/m). A step
@@ -1091,6 +1116,7 @@ def fe_squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps
     _check_solver(rtol, max_iter)
     max_thinning = _check_thinning(max_thinning)
     comm = _comm(comm)
+    _check_history_memory(n_steps, ms, _check_refinement(surface_refinement), comm)
     from .thin_film import gap_history
 
     ts, hs, Vs = gap_history(gap, t_end, n_steps, gap_rate)
@@ -1182,7 +1208,7 @@ def fe_squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: floa
         law: any ShearLaw; h0, W0: initial thickness and half-width (m).
         load: F(t) (N/m, ≥ 0), the load on the roller per unit depth across the width.
         t_end (s), n_steps, mesh_size (element size / h), m (s), max_thinning,
-            surface_refinement, out_dir, save_every, h5_path: as in
+            surface_refinement, out_dir, save_every, h5_path, progress: as in
             :func:`fe_squeeze_under_gap`.
         load_rtol: relative tolerance of F_FE(V) = load(t).
 
@@ -1201,6 +1227,7 @@ def fe_squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: floa
     load_rtol = _pos("load_rtol", load_rtol)
     max_thinning = _check_thinning(max_thinning)
     comm = _comm(comm)
+    _check_history_memory(n_steps, ms, _check_refinement(surface_refinement), comm)
     st = _Stepper(law, m, h0, W0, ms, _check_refinement(surface_refinement), rtol, max_iter, comm, out_dir,
                   save_every)
     name = type(law).__name__

@@ -49,7 +49,7 @@ import numpy as np
 from ._util import log_bisect
 from ._util import positive as _pos
 from .laws import LawError, ShearLaw
-from .thin_film import FlowCurve, march
+from .thin_film import STEP_BYTES, FlowCurve, _bar, _march
 
 log = logging.getLogger(__name__)
 
@@ -170,19 +170,48 @@ class ContactHistory:
         return float(self.D_ic[-1])
 
 
+# bytes per output step of a contact history: the output grid, the squeeze histories of
+# the stages (thin_film.STEP_BYTES a step, the stages together spanning the grid once),
+# the D_ic and stage pieces and the t, D_ic and stage arrays they are joined into (5 × 8)
+CONTACT_STEP_BYTES = 8 + STEP_BYTES + 5 * 8
+
+
+def _contact_steps(n_steps) -> int:
+    from micro.resources import check_count, check_memory
+
+    n = check_count("n_steps", n_steps, error=LawError)
+    check_memory(f"n_steps = {n} output steps (the intimate-contact history, {CONTACT_STEP_BYTES} bytes a step)",
+                 (n + 1) * CONTACT_STEP_BYTES, error=LawError)
+    return n
+
+
 def intimate_contact(law: ShearLaw, surface: RectangularSurface | CantorSurface, pressure, t_end: float, *,
-                     n_steps: int = 100, curve: FlowCurve | None = None, max_change: float = 0.005) -> ContactHistory:
+                     n_steps: int = 100, curve: FlowCurve | None = None, max_change: float = 0.005,
+                     progress: bool = True) -> ContactHistory:
     """D_ic(t) for t in [0, ``t_end``] (s) under the contact pressure ``pressure(t)``
     (Pa, a callable, e.g. :meth:`macro.roller.RollerPass.pressure`), the asperities
-    squeezed by thin-film flow of ``law``; ``n_steps`` output steps, sub-steps that
+    squeezed by thin-film flow of ``law``; ``n_steps`` output steps (refused if the
+    history, :data:`CONTACT_STEP_BYTES` a step, cannot fit in memory), sub-steps that
     change the asperity height or load by at most ``max_change``
-    (:func:`macro.thin_film.march`)."""
+    (:func:`macro.thin_film.march`). ``progress``: a bar over the output steps of a
+    slow run (:mod:`micro.progress`)."""
     t_end = _pos("t_end", t_end)
-    if not (isinstance(n_steps, (int, np.integer)) and n_steps >= 1):
-        raise LawError(f"n_steps must be an integer ≥ 1, got {n_steps!r}")
+    n_steps = _contact_steps(n_steps)
     curve = curve or FlowCurve(law)
-    grid = np.linspace(0.0, t_end, int(n_steps) + 1)
+    grid = np.linspace(0.0, t_end, n_steps + 1)
+    with _bar(n_steps, "intimate contact", progress) as bar:
+        return _contact(law, surface, pressure, t_end, n_steps, curve, max_change, grid, bar)
+
+
+def _contact(law, surface, pressure, t_end, n_steps, curve, max_change, grid, bar) -> ContactHistory:
     L0 = surface.period
+    done = [0]  # output steps passed (the bar counts the grid's, whichever stage is squeezed)
+
+    def tick_at(t):
+        k = int(np.searchsorted(grid, t, side="right")) - 1
+        if k > done[0]:
+            bar.update(k - done[0])
+            done[0] = k
 
     def p_of(t):
         p = float(pressure(t))
@@ -190,20 +219,20 @@ def intimate_contact(law: ShearLaw, surface: RectangularSurface | CantorSurface,
             raise LawError(f"the contact pressure at t = {t:g} s must be finite and ≥ 0, got {p!r} Pa")
         return p
 
-    ts, D, st = [], [], []
+    ts, D, st = [], [], []  # arrays, one of each per stage
     t0, t_full, stalled = 0.0, None, False
     for k, stage in enumerate(surface.stages()):
         times = np.concatenate([[t0], grid[grid > t0 + 1e-12 * t_end]])
         if len(times) == 1:
             times = np.array([t0, t0])
         load = lambda t, W, N=stage.n_per_L0: p_of(t) * L0 / N  # noqa: E731
-        hist = march(curve, stage.height, 0.5 * stage.width, load, times, W_stop=0.5 * stage.width_end,
-                     max_change=max_change)
+        hist = _march(curve, stage.height, 0.5 * stage.width, load, times, W_stop=0.5 * stage.width_end,
+                      max_change=max_change, tick=tick_at)
         d = stage.n_per_L0 * 2.0 * hist.W / L0
         sl = slice(1, None) if ts else slice(None)
-        ts.extend(hist.t[sl])
-        D.extend(d[sl])
-        st.extend([k] * len(hist.t[sl]))
+        ts.append(hist.t[sl])
+        D.append(d[sl])
+        st.append(np.full(len(hist.t[sl]), k))
         if hist.t_stop is None:
             # the yield stress, not the time, limited the contact if the asperity has spread to
             # within 1 % of the width at which its yield load 2τ_yW³/(W₀h₀) meets the largest load
@@ -217,16 +246,18 @@ def intimate_contact(law: ShearLaw, surface: RectangularSurface | CantorSurface,
     else:
         t_full = t0
         rest = grid[grid > t0]
-        ts.extend(rest)
-        D.extend([1.0] * len(rest))
-        st.extend([len(surface.stages()) - 1] * len(rest))
-    D = np.minimum(np.array(D), 1.0)
-    used = surface.stages()[:max(st) + 1] if st else []
+        ts.append(rest)
+        D.append(np.ones(len(rest)))
+        st.append(np.full(len(rest), len(surface.stages()) - 1))
+    bar.update(n_steps - done[0])
+    ts, st = np.concatenate(ts), np.concatenate(st)
+    D = np.minimum(np.concatenate(D), 1.0)
+    used = surface.stages()[:int(st.max()) + 1] if st.size else []
     aspect = max((s_.height / (0.5 * s_.width) for s_ in used), default=0.0)
     if aspect > 1:
         log.warning("intimate contact: an asperity stage %.3g times taller than its half-width was squeezed; the "
                     "thin-film (lubrication) squeeze is only approximate there", aspect)
-    return ContactHistory(t=np.array(ts), D_ic=D, stage=np.array(st), t_full=t_full, stalled=stalled,
+    return ContactHistory(t=ts, D_ic=D, stage=st, t_full=t_full, stalled=stalled,
                           params={**surface.describe(), "law": law.describe(), "t_end_s": t_end,
                                   "n_steps": int(n_steps), "max_stage_aspect": aspect})
 
@@ -240,24 +271,36 @@ def lee_springer_newtonian(surface: RectangularSurface, eta: float, pressure_int
     return np.minimum(1.0, (1.0 / r) * (1.0 + 5.0 * r * (surface.a0 / surface.b0) ** 2 * I / eta) ** 0.2)
 
 
+def _search_passes(lo: float, hi: float, rtol: float) -> int:
+    """The passes of a bracketed search (the length of its bar): both ends, the low end
+    again (:func:`~macro._util.log_bisect` takes its side), then one per halving of
+    ln(hi/lo) down to ``rtol``."""
+    return 3 + max(0, math.ceil(math.log2(max(math.log(hi / lo) / rtol, 1.0))))
+
+
 def critical_speed(law: ShearLaw, surface, make_pass, *, lo: float = 1e-5, hi: float = 10.0, rtol: float = 1e-3,
-                   n_steps: int = 60) -> float | None:
+                   n_steps: int = 60, progress: bool = True) -> float | None:
     """The highest placement speed (m/s) at which D_ic still reaches 1 under the roller:
     ``make_pass(U)`` returns the :class:`~macro.roller.RollerPass` at speed U. D_ic at
     the end of the pass falls as U grows (less time under the roller), so the speed is
     found by bisection in log U between ``lo`` and ``hi`` to ``rtol``. None if D_ic does
     not reach 1 even at ``lo`` (a yield stress or too low a pressure); ``hi`` if it
-    reaches 1 even there."""
+    reaches 1 even there. ``progress``: a bar over the passes of the search
+    (:mod:`micro.progress`)."""
     if not (0 < _pos("lo", lo) < _pos("hi", hi)):
         raise LawError(f"the speed bracket needs 0 < lo < hi, got lo = {lo!r}, hi = {hi!r} m/s")
+    n_steps = _contact_steps(n_steps)
     curve = FlowCurve(law)
+    with _bar(_search_passes(lo, hi, rtol), "critical speed", progress, "pass") as bar:
+        def full(U):
+            rp = make_pass(U)
+            ic = intimate_contact(law, surface, rp.pressure, rp.t_end, n_steps=n_steps, curve=curve,
+                                  progress=progress)
+            bar.update()
+            return ic.t_full is not None
 
-    def full(U):
-        rp = make_pass(U)
-        return intimate_contact(law, surface, rp.pressure, rp.t_end, n_steps=n_steps, curve=curve).t_full is not None
-
-    if not full(lo):
-        return None
-    if full(hi):
-        return hi
-    return log_bisect(full, lo, hi, rtol)[0]
+        if not full(lo):
+            return None
+        if full(hi):
+            return hi
+        return log_bisect(full, lo, hi, rtol)[0]

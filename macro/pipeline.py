@@ -222,18 +222,18 @@ def _laws(scene: Scene, table, stage: str):
     return laws
 
 
-def _process(scene: Scene, table, out: Path) -> tuple[dict, list]:
+def _process(scene: Scene, table, out: Path, progress: bool = True) -> tuple[dict, list]:
     """The [process] stage; a law or roller that refuses a point is a SceneError naming
     the section."""
     from .laws import LawError
 
     try:
-        return _process_stage(scene, table, out)
+        return _process_stage(scene, table, out, progress)
     except LawError as e:
         raise SceneError(f"{scene.source}: [process] {e}") from None
 
 
-def _process_stage(scene: Scene, table, out: Path) -> tuple[dict, list]:
+def _process_stage(scene: Scene, table, out: Path, progress: bool = True) -> tuple[dict, list]:
     from .laws import LawError
     from .plots import plot_process_window, plot_roller_pass
     from .process_window import pass_at, process_window
@@ -254,11 +254,11 @@ def _process_stage(scene: Scene, table, out: Path) -> tuple[dict, list]:
         for lname, law in laws.items():
             try:
                 r = pass_at(law, tape, c["pressure"], c["speed"], surface=surface, roller_kw=roller_kw,
-                            n_steps=c["n_steps"])
+                            n_steps=c["n_steps"], progress=progress)
                 rp = roller_pass(RigidRoller(gap=(1 - c["rigid_gap_reduction"]) * tape.thickness,
                                              radius=c["roller"]["radius"]), tape, c["speed"])
                 rig = squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"],
-                                        gap_rate=rp.gap_rate)
+                                        gap_rate=rp.gap_rate, progress=progress)
             except LawError as e:
                 raise LawError(f"the {tname} tape with the {lname}: {e}") from None
             sq, ic = r["squeeze"], r["contact"]
@@ -281,12 +281,12 @@ def _process_stage(scene: Scene, table, out: Path) -> tuple[dict, list]:
         for lname, law in laws.items():
             critical[lname] = critical_speed(
                 law, surface, lambda U: roller_pass(CompliantRoller(pressure=c["pressure"], **roller_kw), tape, U),
-                n_steps=c["n_steps"])
+                n_steps=c["n_steps"], progress=progress)
     speeds, pressures = expand_rates(c["speeds"]), expand_rates(c["pressures"])
     windows = {}
     for lname, law in laws.items():
         windows[lname] = process_window(law, tape, speeds, pressures, surface=surface, roller_kw=roller_kw,
-                                        n_steps=c["n_steps"], find_required=surface is not None)
+                                        n_steps=c["n_steps"], find_required=surface is not None, progress=progress)
         p = windows[lname].save(out / f"window_{lname.split()[0].lower()}.h5")
         files.append(p)
     files.append(plot_process_window(windows["table law"], out / "window.png", reference=windows.get("Newtonian")))
@@ -302,7 +302,7 @@ def _process_stage(scene: Scene, table, out: Path) -> tuple[dict, list]:
     return summary, files
 
 
-def _fe(scene: Scene, table, out: Path, comm):
+def _fe(scene: Scene, table, out: Path, comm, progress: bool = True):
     from .fe_squeeze import fe_squeeze_under_gap
     from .roller import RigidRoller, Tape, roller_pass
 
@@ -315,8 +315,9 @@ def _fe(scene: Scene, table, out: Path, comm):
     rank0 = comm is None or comm.rank == 0
     hist = fe_squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"], gap_rate=rp.gap_rate,
                                 mesh_size=c["mesh_size"], m=c["m"], out_dir=(out / "fields") if c["fields"] else None,
-                                progress=rank0, comm=comm)
-    thin = squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"], gap_rate=rp.gap_rate)
+                                progress=progress and rank0, comm=comm)
+    thin = squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"], gap_rate=rp.gap_rate,
+                             progress=progress and rank0)
     k = int(np.argmax(hist.F))
     summary = {"rigid roller": f"gap {100 * c['gap_reduction']:g} % below {tape.thickness * 1e3:g} mm, radius "
                                f"{c['radius'] * 1e3:g} mm, {c['speed']:g} m/s: {rp.t_end * 1e3:.2f} ms under the roller",
@@ -426,14 +427,14 @@ def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = Tru
         t0 = time.perf_counter()
 
         def process():
-            res.process, files = _process(scene, res.table, out)
+            res.process, files = _process(scene, res.table, out, progress)
             res.files.extend(files)
 
         _on_rank0(comm, process)
         res.wall_s["process"] = time.perf_counter() - t0
     if scene.has("fe"):
         t0 = time.perf_counter()
-        res.fe, res.computed["fe"] = _fe(scene, res.table, out, comm)
+        res.fe, res.computed["fe"] = _fe(scene, res.table, out, comm, progress)
         _on_rank0(comm, lambda: res.files.append(res.fe.save(out / "fe_pass.h5")))
         res.wall_s["fe"] = time.perf_counter() - t0
     res.wall_s["total"] = time.perf_counter() - t_start

@@ -32,12 +32,12 @@ from pathlib import Path
 import numpy as np
 
 from ._util import log_bisect
-from .intimate_contact import CantorSurface, RectangularSurface, intimate_contact
+from .intimate_contact import CONTACT_STEP_BYTES, CantorSurface, RectangularSurface, _search_passes, intimate_contact
 from .laws import LawError, ShearLaw
 from .roller import CompliantRoller, Tape, roller_pass
-from .thin_film import FlowCurve, squeeze_under_pressure
+from .thin_film import STEP_BYTES, FlowCurve, _bar, squeeze_under_pressure
 
-__all__ = ["ProcessWindow", "process_window", "required_pressure", "pass_at"]
+__all__ = ["ProcessWindow", "process_window", "required_pressure", "pass_at", "window_bytes", "POINT_BYTES"]
 
 log = logging.getLogger(__name__)
 
@@ -119,26 +119,48 @@ def _roller(p, roller_kw):
     return CompliantRoller(pressure=float(p), **roller_kw)
 
 
+# bytes a point of the window holds: its fields (8 bytes each) and, while the boolean
+# fields are made, one float copy and the bool
+POINT_BYTES = 8 * len(_FIELDS) + 8 + 1
+
+
+def window_bytes(n_points: int, n_steps: int, surface: bool) -> int:
+    """The bytes (lower bound) of a window of ``n_points`` points: the grid's fields and
+    one pass's histories (:data:`~macro.thin_film.STEP_BYTES`, and
+    :data:`~macro.intimate_contact.CONTACT_STEP_BYTES` with a surface, a step)."""
+    return n_points * POINT_BYTES + (n_steps + 1) * (STEP_BYTES + (CONTACT_STEP_BYTES if surface else 0))
+
+
 def pass_at(law: ShearLaw, tape: Tape, pressure: float, speed: float, *, surface=None, roller_kw: dict | None = None,
-            n_steps: int = 40, curve: FlowCurve | None = None) -> dict:
+            n_steps: int = 40, curve: FlowCurve | None = None, progress: bool = True) -> dict:
     """One compliant-roller pass at mean pressure ``pressure`` (Pa) and speed ``speed``
-    (m/s): the squeeze history and, with a ``surface``, the contact history."""
+    (m/s): the squeeze history and, with a ``surface``, the contact history (a bar each
+    when they are slow, with ``progress``)."""
     curve = curve or FlowCurve(law)
     rp = roller_pass(_roller(pressure, roller_kw or {}), tape, speed)
     sq = squeeze_under_pressure(law, tape.thickness, tape.half_width, rp.pressure, rp.t_end, n_steps=n_steps,
-                                curve=curve)
-    ic = intimate_contact(law, surface, rp.pressure, rp.t_end, n_steps=n_steps, curve=curve) if surface else None
+                                curve=curve, progress=progress)
+    ic = (intimate_contact(law, surface, rp.pressure, rp.t_end, n_steps=n_steps, curve=curve, progress=progress)
+          if surface else None)
     return {"pass": rp, "squeeze": sq, "contact": ic}
 
 
 def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
                    surface: RectangularSurface | CantorSurface | None = None, roller_kw: dict | None = None,
-                   n_steps: int = 40, find_required: bool = False, p_max: float | None = None) -> ProcessWindow:
+                   n_steps: int = 40, find_required: bool = False, p_max: float | None = None,
+                   progress: bool = True) -> ProcessWindow:
     """The window over ``pressures`` (Pa) × ``speeds`` (m/s) for ``tape`` under a
     compliant roller (``roller_kw``: radius, modulus, contact_length, profile of
     :class:`~macro.roller.CompliantRoller`), each pass on ``n_steps`` output steps.
     With ``find_required`` (and a surface), also the least pressure for D_ic = 1 at
-    each speed, searched up to ``p_max`` (Pa; see :func:`required_pressure`)."""
+    each speed, searched up to ``p_max`` (Pa; see :func:`required_pressure`).
+
+    A window whose arrays cannot fit in memory (:func:`window_bytes`) is refused
+    (LawError, with the GB it needs) before anything is computed. ``progress``: a bar
+    over the points, and one over the speeds of the pressure search
+    (:mod:`micro.progress`)."""
+    from micro.resources import check_count, check_memory
+
     t0 = time.perf_counter()
     speeds = np.asarray(speeds, dtype=float)
     pressures = np.asarray(pressures, dtype=float)
@@ -148,35 +170,46 @@ def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
     if find_required and surface is None:
         raise LawError("the pressure needed for full intimate contact needs a surface (RectangularSurface or "
                        "CantorSurface)")
+    n_steps = check_count("n_steps", n_steps, error=LawError)
+    shape = (pressures.size, speeds.size)
+    n_points = shape[0] * shape[1]
+    check_memory(f"a process window of {shape[0]} pressures × {shape[1]} speeds = {n_points} points with "
+                 f"n_steps = {n_steps}", window_bytes(n_points, n_steps, surface is not None), error=LawError)
     roller_kw = dict(roller_kw or {})
     curve = FlowCurve(law)
-    shape = (pressures.size, speeds.size)
     out = {k: np.zeros(shape) for k in _FIELDS}
     h0, W0 = tape.thickness, tape.half_width
     p_ok = CompliantRoller(pressure=1.0, **roller_kw).max_pressure
-    for i, p in enumerate(pressures):
-        if p > p_ok:  # beyond the roller's Hertz footprint
-            for k in _FIELDS:
-                out[k][i, :] = np.nan
-            out["valid"][i, :] = 0.0
-            continue
-        for j, U in enumerate(speeds):
-            out["valid"][i, j] = 1.0
-            r = pass_at(law, tape, p, U, surface=surface, roller_kw=roller_kw, n_steps=n_steps, curve=curve)
-            sq, ic, rp = r["squeeze"], r["contact"], r["pass"]
-            out["thickness_reduction"][i, j] = 1.0 - sq.h[-1] / h0
-            out["spreading"][i, j] = sq.W[-1] / W0 - 1.0
-            out["peak_rate"][i, j] = float(np.max(sq.gamma_dot_max))
-            out["flows"][i, j] = bool(np.any(sq.flowing))
-            out["time_under_roller"][i, j] = rp.t_end
-            out["contact_length"][i, j] = rp.contact_length
-            if ic is not None:
-                out["D_ic"][i, j] = ic.final
-                out["full_contact"][i, j] = ic.t_full is not None
+    with _bar(n_points, "process window", progress, "point") as bar:
+        for i, p in enumerate(pressures):
+            if p > p_ok:  # beyond the roller's Hertz footprint
+                for k in _FIELDS:
+                    out[k][i, :] = np.nan
+                out["valid"][i, :] = 0.0
+                bar.update(shape[1])
+                continue
+            for j, U in enumerate(speeds):
+                out["valid"][i, j] = 1.0
+                r = pass_at(law, tape, p, U, surface=surface, roller_kw=roller_kw, n_steps=n_steps, curve=curve,
+                            progress=progress)
+                sq, ic, rp = r["squeeze"], r["contact"], r["pass"]
+                out["thickness_reduction"][i, j] = 1.0 - sq.h[-1] / h0
+                out["spreading"][i, j] = sq.W[-1] / W0 - 1.0
+                out["peak_rate"][i, j] = float(np.max(sq.gamma_dot_max))
+                out["flows"][i, j] = bool(np.any(sq.flowing))
+                out["time_under_roller"][i, j] = rp.t_end
+                out["contact_length"][i, j] = rp.contact_length
+                if ic is not None:
+                    out["D_ic"][i, j] = ic.final
+                    out["full_contact"][i, j] = ic.t_full is not None
+                bar.update()
     req = None
     if find_required:
+        from micro.progress import progress as bar_over
+
         req = np.array([required_pressure(law, tape, surface, U, roller_kw=roller_kw, n_steps=n_steps, p_max=p_max,
-                                          curve=curve) for U in speeds])
+                                          curve=curve, progress=progress)
+                        for U in bar_over(speeds, desc="pressure for full contact", enable=progress, unit="speed")])
     for k in ("full_contact", "flows", "valid"):
         out[k] = np.nan_to_num(out[k], nan=0.0).astype(bool)
     params = {"tape": {"thickness_m": h0, "width_m": tape.width}, "roller": {"kind": "compliant", **roller_kw},
@@ -193,14 +226,15 @@ def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
 
 def required_pressure(law: ShearLaw, tape: Tape, surface, speed: float, *, roller_kw: dict | None = None,
                       n_steps: int = 40, p_min: float = 1e3, p_max: float | None = None, rtol: float = 1e-3,
-                      curve: FlowCurve | None = None) -> float:
+                      curve: FlowCurve | None = None, progress: bool = True) -> float:
     """The least mean roller pressure (Pa) at which D_ic reaches 1 within one pass at
     ``speed`` (m/s): bisection in log p between ``p_min`` and ``p_max`` to ``rtol``
     (D_ic at the end of a pass grows with the pressure). ``p_max`` defaults to 100 MPa
     for a given footprint, and for a Hertz footprint to the largest pressure the roller
     accepts (:attr:`~macro.roller.CompliantRoller.max_pressure`, a/R = 0.5). inf if even
     ``p_max`` does not reach full contact; ``p_min`` if that already does (an upper
-    bound, then: the least pressure is at most ``p_min``)."""
+    bound, then: the least pressure is at most ``p_min``). ``progress``: a bar over the
+    passes of the search (:mod:`micro.progress`)."""
     curve = curve or FlowCurve(law)
     roller_kw = dict(roller_kw or {})
     if p_max is None:
@@ -209,12 +243,17 @@ def required_pressure(law: ShearLaw, tape: Tape, surface, speed: float, *, rolle
     if not (math.isfinite(p_min) and math.isfinite(p_max) and 0 < p_min < p_max):
         raise LawError(f"the pressure bracket needs 0 < p_min < p_max, got p_min = {p_min!r}, p_max = {p_max!r} Pa")
 
-    def full(p):
-        rp = roller_pass(_roller(p, roller_kw), tape, speed)
-        return intimate_contact(law, surface, rp.pressure, rp.t_end, n_steps=n_steps, curve=curve).t_full is not None
+    with _bar(_search_passes(p_min, p_max, rtol), f"pressure for full contact at {speed:g} m/s", progress,
+              "pass") as bar:
+        def full(p):
+            rp = roller_pass(_roller(p, roller_kw), tape, speed)
+            ic = intimate_contact(law, surface, rp.pressure, rp.t_end, n_steps=n_steps, curve=curve,
+                                  progress=progress)
+            bar.update()
+            return ic.t_full is not None
 
-    if not full(p_max):
-        return math.inf
-    if full(p_min):
-        return p_min
-    return log_bisect(full, p_min, p_max, rtol)[1]
+        if not full(p_max):
+            return math.inf
+        if full(p_min):
+            return p_min
+        return log_bisect(full, p_min, p_max, rtol)[1]

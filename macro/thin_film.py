@@ -29,11 +29,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from micro.resources import check_count, check_memory
+
 from .laws import LawError, ShearLaw
 
 __all__ = ["flow_rate", "pressure_gradient", "squeeze", "SqueezeState", "yield_load", "FlowCurve", "SqueezeHistory",
            "squeeze_under_load", "squeeze_under_pressure",
-           "squeeze_under_gap", "gap_history", "closing_speed", "march"]
+           "squeeze_under_gap", "gap_history", "closing_speed", "march", "STEP_BYTES"]
 
 _XG, _WG = np.polynomial.legendre.leggauss(48)
 
@@ -51,10 +53,25 @@ def _check_positive(name, v):
     return v
 
 
-def _check_steps(n) -> int:
-    if not (isinstance(n, (int, np.integer)) and n >= 1):
-        raise LawError(f"n_steps must be an integer ≥ 1, got {n!r}")
-    return int(n)
+# bytes per output step of a squeeze history: eight float arrays of the steps' length
+# (the output times and the seven columns of a march; t, h, V, W, F, γ̇, F_y and dh/dt of a
+# prescribed gap) and one bool array (flowing)
+STEP_BYTES = 8 * 8 + 1
+
+
+def _check_steps(n, what: str = "the thin-film squeeze history") -> int:
+    """``n`` output steps as an int ≥ 1, refused (LawError) if not a whole number or if
+    the history's arrays (:data:`STEP_BYTES` a step) cannot fit in memory."""
+    n = check_count("n_steps", n, error=LawError)
+    check_memory(f"n_steps = {n} output steps ({what}, {STEP_BYTES} bytes a step)", (n + 1) * STEP_BYTES,
+                 error=LawError)
+    return n
+
+
+def _bar(total, desc, enable, unit="step"):
+    from micro.progress import progress_bar
+
+    return progress_bar(total, desc=desc, enable=enable, unit=unit)
 
 
 def flow_rate(law: ShearLaw, G, h) -> np.ndarray:
@@ -293,7 +310,7 @@ def closing_speed(curve: FlowCurve, h: float, W: float, F: float) -> float:
 
 
 def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_stop: float | None = None,
-          max_change: float = 0.005) -> SqueezeHistory:
+          max_change: float = 0.005, progress: bool = False) -> SqueezeHistory:
     """The strip under a load ``force(t, W)`` (N/m: the load may depend on the current
     half-width, as a pressure does) at the output times ``ts`` (s, increasing), its
     volume kept (W h = W₀ h₀). h is advanced by the trapezoidal rule (Heun), each output
@@ -301,7 +318,14 @@ def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_st
     by at most 2 ``max_change`` (relative) in one (the load's sub-steps no shorter than
     1e-3 of the output interval). With ``W_stop`` (m, > W₀) the march ends when the
     half-width reaches it (time interpolated within the sub-step) and the history ends
-    at that instant."""
+    at that instant. ``progress``: a bar over the output steps (:mod:`micro.progress`)."""
+    with _bar(max(len(np.atleast_1d(ts)) - 1, 0), "thin-film squeeze", progress) as bar:
+        return _march(curve, h0, W0, force, ts, W_stop=W_stop, max_change=max_change, tick=lambda t: bar.update())
+
+
+def _march(curve: FlowCurve, h0: float, W0: float, force, ts, *, W_stop, max_change, tick) -> SqueezeHistory:
+    """:func:`march`, calling ``tick(t)`` after each output step (t in s, the stop time at
+    the end of a stopped march)."""
     law = curve.law
     h0 = float(_check_positive("h0", h0))
     W0 = float(_check_positive("W0", W0))
@@ -321,14 +345,17 @@ def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_st
             raise LawError(f"the load at t = {t:g} s must be finite and ≥ 0, got {F!r}")
         return curve.closing_speed(h, W, F), F
 
-    rows = []
+    rows = np.empty((len(ts), 7))  # t, h, W, V, F, γ̇_max, F_y at every output step
+    n_rows = 0
     h, t_stop = h0, None
 
     def record(t, h):
+        nonlocal n_rows
         V, F = speed(h, t)
         W = A / h
         gd = float(law.gamma_dot(curve.wall_stress(np.array([V * W]), h))[0]) if V > 0 else 0.0
-        rows.append((t, h, W, V, F, gd, 2.0 * law.tau_y * W**2 / h))
+        rows[n_rows] = (t, h, W, V, F, gd, 2.0 * law.tau_y * W**2 / h)
+        n_rows += 1
 
     record(float(ts[0]), h)
     span = float(ts[-1] - ts[0]) or 1.0
@@ -357,43 +384,49 @@ def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_st
             h, tt = h_new, tt + dt
         if t_stop is not None:
             record(t_stop, h)
+            tick(t_stop)
             break
         record(t, h)
-    a = np.array(rows)
+        tick(t)
+    a = rows if n_rows == len(rows) else rows[:n_rows].copy()  # a stopped march gives back the rest
     return SqueezeHistory(t=a[:, 0], h=a[:, 1], W=a[:, 2], V=a[:, 3], F=a[:, 4], gamma_dot_max=a[:, 5],
                           flowing=a[:, 3] > 0, F_y=a[:, 6], t_stop=t_stop)
 
 
 def squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, *, n_steps: int = 200,
-                       curve: FlowCurve | None = None, max_change: float = 0.005) -> SqueezeHistory:
+                       curve: FlowCurve | None = None, max_change: float = 0.005,
+                       progress: bool = True) -> SqueezeHistory:
     """The strip under a load history ``load(t)`` (N/m, ≥ 0) for t in [0, t_end] (s),
     its volume kept (W h = W₀ h₀). At each instant V solves F(h, W, V) = load(t): zero
     while the load is below the yield load F_y = 2 τ_y W²/h (the tape does not flow).
     h is advanced by the trapezoidal rule (Heun) on ``n_steps`` steps, each cut into
     sub-steps so that h and the load change by at most ``max_change`` (0.5 %) in one
-    (:func:`march`)."""
+    (:func:`march`). ``n_steps`` is refused if its history cannot fit in memory
+    (:data:`STEP_BYTES` a step); ``progress``: a bar over the steps of a slow run."""
     h0 = float(_check_positive("h0", h0))
     W0 = float(_check_positive("W0", W0))
     t_end = float(_check_positive("t_end", t_end))
     n_steps = _check_steps(n_steps)
     curve = curve or FlowCurve(law)
-    return march(curve, h0, W0, lambda t, W: load(t), np.linspace(0.0, t_end, n_steps + 1), max_change=max_change)
+    return march(curve, h0, W0, lambda t, W: load(t), np.linspace(0.0, t_end, n_steps + 1), max_change=max_change,
+                 progress=progress)
 
 
 def squeeze_under_pressure(law: ShearLaw, h0: float, W0: float, pressure, t_end: float, *, n_steps: int = 200,
-                           curve: FlowCurve | None = None, max_change: float = 0.005) -> SqueezeHistory:
+                           curve: FlowCurve | None = None, max_change: float = 0.005,
+                           progress: bool = True) -> SqueezeHistory:
     """The strip under a mean contact pressure history ``pressure(t)`` (Pa, ≥ 0) for t in
     [0, t_end] (s): a compliant roller that presses on the whole current width, so the
     load is F = 2 W(t) p(t) (N/m) and grows as the tape spreads. The tape flows while
     p > σ_y = τ_y W/h; under a constant p a yield-stress tape stops at
-    h = (τ_y W₀h₀/p)^{1/2}."""
+    h = (τ_y W₀h₀/p)^{1/2}. ``n_steps`` and ``progress`` as in :func:`squeeze_under_load`."""
     h0 = float(_check_positive("h0", h0))
     W0 = float(_check_positive("W0", W0))
     t_end = float(_check_positive("t_end", t_end))
     n_steps = _check_steps(n_steps)
     curve = curve or FlowCurve(law)
     return march(curve, h0, W0, lambda t, W: 2.0 * W * pressure(t), np.linspace(0.0, t_end, n_steps + 1),
-                 max_change=max_change)
+                 max_change=max_change, progress=progress)
 
 
 def gap_history(gap, t_end: float, n_steps: int, gap_rate=None):
@@ -402,16 +435,20 @@ def gap_history(gap, t_end: float, n_steps: int, gap_rate=None):
     difference. Refused, with the instant named: a gap that is not positive and finite,
     or that opens (the walls cannot pull the tape)."""
     ts = np.linspace(0.0, t_end, n_steps + 1)
-    h = np.array([float(gap(t)) for t in ts])
+    h = np.empty_like(ts)
+    for i, t in enumerate(ts):
+        h[i] = float(gap(t))
     if not np.all(np.isfinite(h)) or np.any(h <= 0):
         i = int(np.argmax(~np.isfinite(h) | (h <= 0)))
         raise LawError(f"the gap must be positive and finite, got {h[i]!r} m at t = {ts[i]:g} s")
-    if gap_rate is not None:
-        dhdt = np.array([float(gap_rate(t)) for t in ts])
-    else:
-        eps = 1e-6 * t_end
-        dhdt = np.array([(float(gap(min(t + eps, t_end))) - float(gap(max(t - eps, 0.0))))
-                         / (min(t + eps, t_end) - max(t - eps, 0.0)) for t in ts])
+    dhdt = np.empty_like(ts)
+    eps = 1e-6 * t_end
+    for i, t in enumerate(ts):
+        if gap_rate is not None:
+            dhdt[i] = float(gap_rate(t))
+        else:
+            a, b = max(t - eps, 0.0), min(t + eps, t_end)
+            dhdt[i] = (float(gap(b)) - float(gap(a))) / (b - a)
     V = -dhdt
     tol = 1e-12 * max(np.abs(V).max(), 1e-300)
     if np.any(V < -tol) or np.any(np.diff(h) > 1e-12 * h[0]):
@@ -421,11 +458,12 @@ def gap_history(gap, t_end: float, n_steps: int, gap_rate=None):
 
 
 def squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps: int = 200, gap_rate=None,
-                      curve: FlowCurve | None = None) -> SqueezeHistory:
+                      curve: FlowCurve | None = None, progress: bool = True) -> SqueezeHistory:
     """The strip under a prescribed gap history ``gap(t)`` (m, positive, non-increasing:
     a rigid roller) for t in [0, t_end] (s), its volume kept (W h = W₀ h(0)). The closing
     speed is −dh/dt, from ``gap_rate(t)`` if given, else a central difference; the load
-    per unit depth is what that speed needs (N/m)."""
+    per unit depth is what that speed needs (N/m). ``n_steps`` and ``progress`` as in
+    :func:`squeeze_under_load`."""
     W0 = float(_check_positive("W0", W0))
     t_end = float(_check_positive("t_end", t_end))
     n_steps = _check_steps(n_steps)
@@ -433,9 +471,13 @@ def squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps: i
     ts, h, V = gap_history(gap, t_end, n_steps, gap_rate)
     A = W0 * h[0]
     W = A / h
-    F = np.array([curve.load(hh, ww, vv) if vv > 0 else float(yield_load(law, hh, ww)) if law.tau_y > 0 else 0.0
-                  for hh, ww, vv in zip(h, W, V)])
-    gd = np.array([float(law.gamma_dot(curve.wall_stress(np.array([vv * ww]), hh))[0]) if vv > 0 else 0.0
-                   for hh, ww, vv in zip(h, W, V)])
-    Fy = np.array([float(yield_load(law, hh, ww)) for hh, ww in zip(h, W)])
+    Fy = 2.0 * law.tau_y * W**2 / h  # the yield load (yield_load), N/m
+    F = Fy.copy() if law.tau_y > 0 else np.zeros_like(h)
+    gd = np.zeros_like(h)
+    moving = np.flatnonzero(V > 0)  # at rest: the yield load (or 0), no flow
+    with _bar(moving.size, "thin-film squeeze (gap)", progress) as bar:
+        for i in moving:
+            F[i] = curve.load(h[i], W[i], V[i])
+            gd[i] = float(law.gamma_dot(curve.wall_stress(np.array([V[i] * W[i]]), h[i]))[0])
+            bar.update()
     return SqueezeHistory(t=ts, h=h, W=W, V=V, F=F, gamma_dot_max=gd, flowing=V > 0, F_y=Fy)

@@ -342,8 +342,9 @@ class RVEModel:
                  n_steps: int = 20, comm=None, mesh_arrays=None):
         if analysis not in ("quasi-steady", "transient"):
             raise ValueError(f"analysis must be 'quasi-steady' or 'transient', got {analysis!r}")
-        if int(n_steps) < 1:
-            raise ValueError(f"n_steps must be ≥ 1, got {n_steps!r}")
+        from .resources import check_count
+
+        n_steps = check_count("n_steps", n_steps)  # a whole number ≥ 1 (InputError, a ValueError)
         self.setup = RVESetup() if setup is None else setup
         self.law = resolve_law(law)
         if isinstance(self.law, GeneralizedNewtonian) and not self.law.is_newtonian:
@@ -489,9 +490,10 @@ class RVEModel:
                 raise ValueError(f"analysis must be 'quasi-steady' or 'transient', got {analysis!r}")
             self.analysis = analysis
         if n_steps is not None:
-            if int(n_steps) < 1:
-                raise ValueError(f"n_steps must be ≥ 1, got {n_steps!r}")
-            self.n_steps = int(n_steps)
+            from .resources import check_count
+
+            self.n_steps = check_count("n_steps", n_steps)
+        self._show_progress = show_progress  # the transient steps' bars too
 
         rates = np.sort(check_rates(np.atleast_1d(rates), "RVE shear rate"))  # finite and > 0
         t_all = time.perf_counter()
@@ -520,6 +522,14 @@ class RVEModel:
                          provenance=provenance(self.comm, n_steps=self.n_steps if self.analysis == "transient" else 0),
                          wall_s=dict(self.wall), **out)
 
+    def _steps(self, n_steps: int, rate: float):
+        """range(n_steps) with a progress bar (:mod:`micro.progress`) while :meth:`run`
+        shows them."""
+        from .progress import progress
+
+        return progress(range(n_steps), desc=f"RVE steps at {rate:g} 1/s", comm=self.comm,
+                        enable=getattr(self, "_show_progress", True), unit="step")
+
     def _one_rate(self, i: int, rate: float, out: dict) -> None:
         st = self.setup
         b = self._basis
@@ -546,7 +556,7 @@ class RVEModel:
         if st.loading == "periodic":
             kappa = None  # rigid-plastic springs in the periodic loading (see the module docstring)
         z = np.zeros(n - 1)
-        for step in range(n_steps):
+        for step in self._steps(n_steps, rate):
             h = (eta_i / eta_b * a) @ C if memory else np.zeros(n)
             U_f, s_f, sliding = self._free_velocities(e, e * c0 + h[0], h[1:], kappa, z if kappa else None, frame)
             z = -s_f  # balance forces (minus the spring forces), carried to the next step

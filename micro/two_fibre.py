@@ -235,13 +235,14 @@ class TwoFibreModel:
             raise ValueError(f"cfl must lie in (0, {_CFL_MAX}], got {cfl!r}")
         if path == "moving" and analysis != "transient":
             raise ValueError("path='moving' is a transient analysis: give analysis='transient'")
-        if path == "moving" and int(n_steps) < 2:
+        from .resources import check_count
+
+        n_steps = check_count("n_steps", n_steps)  # a whole number ≥ 1 (InputError, a ValueError)
+        if path == "moving" and n_steps < 2:
             raise ValueError(f"path='moving' needs n_steps ≥ 2 (one step would not leave the aligned "
                              f"configuration), got {n_steps!r}")
         self.path = path
-        if int(n_steps) < 1:
-            raise ValueError(f"n_steps must be ≥ 1, got {n_steps!r}")
-        self.n_steps = int(n_steps)
+        self.n_steps = n_steps
         self.setup = setup
         self.analysis = analysis
         self.law = resolve_law(law) if setup.polymer else None
@@ -321,11 +322,19 @@ class TwoFibreModel:
         solver.reset()
         solver.forms.set_time_step(dt)
         U = np.array([[0.0, 0.0], [v, 0.0]])
-        for j in range(self.n_steps):
+        for j in self._steps(rate):
             solver.solve(U, case=f"two-fibre transient at {rate:g} 1/s, step {j + 1}/{self.n_steps}")
             if j < self.n_steps - 1:
                 solver.forms.update_history()
         return self._final_forces(solver, U)
+
+    def _steps(self, rate):
+        """range(n_steps) with a progress bar (:mod:`micro.progress`) while :meth:`run`
+        shows them."""
+        from .progress import progress
+
+        return progress(range(self.n_steps), desc=f"two-fibre steps at {rate:g} 1/s", comm=self.comm,
+                        enable=getattr(self, "_show_progress", True), unit="step")
 
     def _final_forces(self, solver, U):
         """Melt forces at the last step, and the lift-off there: if the melt lifts fibre 2
@@ -404,7 +413,7 @@ class TwoFibreModel:
         try:
             motion.move_to(theta(0))  # the start, checked for crushed cells like every later configuration
             lo, hi = motion.area_ratio
-            for j in range(n):  # the solve at t_{j+1}
+            for j in self._steps(rate):  # the solve at t_{j+1}
                 th = theta(j + 1)
                 if j == 0:
                     motion.move_to(th)
@@ -456,6 +465,7 @@ class TwoFibreModel:
 
         st = self.setup if friction is None else TwoFibreSetup(**{**asdict(self.setup), "friction": friction})
         rates = check_rates(rates, "rate").ravel()
+        self._show_progress = show_progress  # the time steps' bars too
         t0 = time.perf_counter()
         n = rates.size
         M = np.zeros((n, 2, 2))

@@ -203,6 +203,30 @@ def test_bad_inputs_raise_clear_errors():
     assert issubclass(FEConvergenceError, RuntimeError)
 
 
+def test_histories_that_cannot_fit_are_refused_before_any_mesh():
+    """n_steps whose history cannot fit in memory: a LawError naming n_steps and the GB,
+    at once (before gmsh or a solve); a float count is refused with the integer to write."""
+    import time
+
+    from macro.fe_squeeze import history_bytes
+
+    law = Newtonian(ETA)
+    for run in (lambda n: fe_squeeze_under_gap(law, lambda t: H * (1 - 0.1 * t), 8 * H, 1.0, n_steps=n,
+                                               progress=False),
+                lambda n: fe_squeeze_under_load(law, H, 8 * H, lambda t: 1.0, 1.0, n_steps=n, progress=False)):
+        t0 = time.perf_counter()
+        with pytest.raises(LawError, match=r"n_steps = 1000000000000 output steps \(the FE squeeze history\) needs "
+                                           r"about [\d,]+ GB of memory") as e:
+            run(10**12)
+        assert time.perf_counter() - t0 < 1.0
+        assert f"{history_bytes(10**12, 0.1, 4) / 1e9:,.0f} GB" in str(e.value)
+        with pytest.raises(LawError, match="write it as the integer 10"):
+            run(10.0)
+    # the estimate grows with the free surface's points (finer surface, more bytes a step)
+    assert history_bytes(10, 0.1, 8) > history_bytes(10, 0.1, 4) > history_bytes(10, 0.2, 4)
+    assert history_bytes(10, 0.1, 4) > 11 * 10 * 8
+
+
 _MPI_SCRIPT = """
 import json, sys
 from macro.fe_squeeze import fe_squeeze, fe_squeeze_under_gap
