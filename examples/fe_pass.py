@@ -11,8 +11,9 @@ step), the yield branch regularised (Papanastasiou, --m). Compared with the thin
 model on the same gap history. Writes into --out:
 
 * fields/fe_squeeze_NNNN.xdmf (+ .h5): velocity, pressure, shear rate and the
-  yielded indicator at every step (open the .xdmf files in ParaView; one file a step,
-  since the mesh changes);
+  yielded indicator at every step (one file a step, since the mesh changes; meshio.read
+  reads each), and fields/fe_squeeze_series.xdmf, the steps as one time series (open it
+  in ParaView or with pyvista);
 * fe_pass.h5 (the history), fe_pass.png (load against the thin film, the free
   surface, the yielded fraction).
 """

@@ -758,13 +758,67 @@ def _provenance(comm, law, m, mesh_size, **extra):
     return provenance(comm, law=law.describe(), m_s=m, mesh_size_per_h=mesh_size, **extra)
 
 
-def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact):
-    """One XDMF file per saved step (the mesh changes every step): velocity (m/s) and
-    pressure (Pa) as P1, γ̇ (1/s) and the yielded indicator as cell values (DG0)."""
+SERIES_NAME = "fe_squeeze_series.xdmf"  # the time series of the saved steps, for ParaView and pyvista
+
+
+def _single_grid_xdmf(dolfinx_xml: str, name: str) -> tuple[str, list]:
+    """The XDMF that DOLFINx wrote for one mesh and its functions (the mesh as one grid,
+    each function as a temporal collection of its own that includes the mesh by an
+    XPointer) rewritten as ONE uniform grid: the topology, the geometry and every field
+    as an attribute, pointing to the same HDF5 datasets. That is the form meshio.read
+    accepts (one grid, no XInclude, no Time) and ParaView reads. Returns the XML and the
+    grid's children (Topology, Geometry, Attributes) for the time series."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(dolfinx_xml)
+    domain = root.find("Domain")
+    mesh_grid = next(g for g in domain.findall("Grid") if g.get("GridType") == "Uniform")
+    parts = [mesh_grid.find("Topology"), mesh_grid.find("Geometry")]
+    for coll in domain.findall("Grid"):
+        if coll.get("GridType") == "Collection":
+            parts.extend(coll.iter("Attribute"))
+    if any(p is None for p in parts[:2]) or len(parts) < 3:
+        raise RunError(f"the field file {name}: DOLFINx wrote no mesh or no field (unexpected XDMF layout)")
+    xdmf = ET.Element("Xdmf", Version="3.0")
+    grid = ET.SubElement(ET.SubElement(xdmf, "Domain"), "Grid", Name=name, GridType="Uniform")
+    grid.extend(parts)
+    ET.indent(xdmf)
+    return '<?xml version="1.0"?>\n' + ET.tostring(xdmf, encoding="unicode") + "\n", parts
+
+
+def _series_xdmf(steps: list) -> str:
+    """The temporal collection of the saved steps (index, t (s), grid parts), each step
+    a whole grid with its own mesh (the mesh changes every step) and its Time: what
+    ParaView and pyvista read as one time series. The steps' grids carry no GridType
+    (XDMF's default, Uniform): meshio's TimeSeriesReader, which supports one mesh for
+    all steps only, then refuses the file instead of pairing the first step's mesh with
+    later steps' fields; meshio reads each step's own file (``fe_squeeze_NNNN.xdmf``)."""
+    import xml.etree.ElementTree as ET
+
+    xdmf = ET.Element("Xdmf", Version="3.0")
+    coll = ET.SubElement(ET.SubElement(xdmf, "Domain"), "Grid", Name="fe_squeeze", GridType="Collection",
+                         CollectionType="Temporal")
+    for index, t, parts in steps:
+        g = ET.SubElement(coll, "Grid", Name=f"fe_squeeze_{index:04d}")
+        ET.SubElement(g, "Time", Value=repr(float(t)))
+        g.extend(parts)
+    ET.indent(xdmf)
+    return '<?xml version="1.0"?>\n' + ET.tostring(xdmf, encoding="unicode") + "\n"
+
+
+def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact, series: list | None = None) -> list:
+    """One field file per saved step (the mesh changes every step): velocity (m/s) and
+    pressure (Pa) as P1 point data, γ̇ (1/s) and the yielded indicator as cell data
+    (DG0), on coordinates in m, in ``fe_squeeze_NNNN.xdmf`` + ``.h5`` (one grid; the
+    HDF5 root has the step's ``time_s`` and ``step``), then the time series of the
+    steps saved so far, ``series`` with this one (:data:`SERIES_NAME`). Returns the
+    series (its entries are rank 0's; the other ranks get an empty list)."""
     from micro._dolfinx import dolfinx
 
     import ufl
     from dolfinx import fem
+
+    from micro.io import atomic_path
 
     prob = sol.problem
     msh = prob.mesh
@@ -813,17 +867,28 @@ def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact):
         msh.geometry.x[:] /= L
     prob.comm.barrier()
     problem = None
+    series = list(series or [])
     if prob.comm.rank == 0:
         try:
+            import h5py
+
+            text, parts = _single_grid_xdmf((tmp_dir / f"{name}.xdmf").read_text(), name)
+            (tmp_dir / f"{name}.xdmf").write_text(text)
+            with h5py.File(tmp_dir / f"{name}.h5", "a") as h:
+                h.attrs["time_s"], h.attrs["step"] = float(t), int(index)
             (out_dir / f"{name}.xdmf").unlink(missing_ok=True)  # no old .xdmf beside a new .h5
             os.replace(tmp_dir / f"{name}.h5", out_dir / f"{name}.h5")
             os.replace(tmp_dir / f"{name}.xdmf", out_dir / f"{name}.xdmf")
             tmp_dir.rmdir()
-        except OSError as e:
-            problem = f"could not write the field file {out_dir / name}.xdmf: {e}"
+            series.append((index, t, parts))
+            with atomic_path(out_dir / SERIES_NAME) as tmp:
+                tmp.write_text(_series_xdmf(series))
+        except (OSError, RunError) as e:
+            problem = f"could not write the field file {out_dir / name}.xdmf or {out_dir / SERIES_NAME}: {e}"
     problem = prob.comm.bcast(problem, root=0)  # decided on every rank
     if problem is not None:
         raise OSError(problem)
+    return series
 
 
 # ------------------------------------------------------------------------------------
@@ -852,7 +917,8 @@ def fe_squeeze(law: ShearLaw, h: float, W: float, V: float, *, mesh_size: float 
             wall data with the reference viscosity (the load scale); max_iter: Newton
             iterations (Picard steps taken where Newton stalls have their own budget).
         n_samples: points of the wall and mid-plane pressure profiles.
-        out_dir: if given, the fields as ``fe_squeeze_0000.xdmf`` there.
+        out_dir: if given, the fields as ``fe_squeeze_0000.xdmf`` (+ ``.h5``) there, and
+            ``fe_squeeze_series.xdmf`` (a series of one), see :func:`fe_squeeze_under_gap`.
 
     Returns:
         :class:`FESqueezeState`; F is the load on one wall across the width 2W (N/m),
@@ -883,7 +949,7 @@ def fe_squeeze(law: ShearLaw, h: float, W: float, V: float, *, mesh_size: float 
         g, _, _ = prob.quadrature_fields(law, sol.rate_scale)
         xq, gq, iq = _gather_quadrature(prob, g)
         if out_dir is not None:
-            _write_fields(out_dir, 0, 0.0, sol, L, law)
+            _write_fields(out_dir, 0, 0.0, sol, L, law)  # a series of one
         state = FESqueezeState(
             F=sol.F, h=h, W=W, V=V, gamma_dot_max=sol.gamma_dot_max, yielded_fraction=sol.yielded_fraction, m=m,
             mesh_size=ms, num_cells=prob.num_cells, num_dofs=prob.num_dofs, iterations=sol.iterations,
@@ -948,6 +1014,7 @@ class _Stepper:
         self.rtol, self.max_iter = rtol, max_iter
         self.comm = comm
         self.out_dir, self.save_every = out_dir, save_every
+        self.series = []  # the saved steps' grids, for the time series file (rank 0)
         self.free = _initial_surface(W0 / h0, 0.5, self.ls(0.5))
         self.htop = 0.5
         self.A0 = _area(self.free, self.htop)
@@ -1003,7 +1070,7 @@ class _Stepper:
         r["drift"].append(A / self.A0 - 1.0)
         self.shapes.append(free * self.L)
         if self.out_dir is not None and sol is not None and index is not None and index % self.save_every == 0:
-            _write_fields(self.out_dir, index, t, sol, self.L, self.law)
+            self.series = _write_fields(self.out_dir, index, t, sol, self.L, self.law, self.series)
 
     def advance(self, free, u0, u1, dt, htop_new):
         """Corrector: trapezoid of the two velocities, wall at htop_new, spacing kept."""
@@ -1096,7 +1163,10 @@ def fe_squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps
         gap_rate: dh/dt (m/s) if known; else a central difference of ``gap``.
         mesh_size: element size in units of the current thickness h(t).
         m: Papanastasiou parameter (s), required for a yield-stress law.
-        out_dir, save_every: XDMF fields, one file per saved step (every ``save_every``).
+        out_dir, save_every: XDMF fields, one file per saved step (every ``save_every``),
+            ``fe_squeeze_NNNN.xdmf`` + ``.h5``: one grid each, which ParaView, pyvista and
+            ``meshio.read`` read; and ``fe_squeeze_series.xdmf``, the saved steps as one
+            time series (each with its own mesh) for ParaView and pyvista.
         h5_path: if given, the history is saved there (HDF5, atomically; rank 0).
         progress: a bar over the output steps (:mod:`micro.progress`: rank 0 of a
             terminal, once a run takes more than a second).

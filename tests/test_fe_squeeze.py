@@ -159,7 +159,8 @@ def test_half_thickness_reduction_with_yield_stress_is_finite(tmp_path):
     assert back.m == 1.0 and back.provenance["law"]["law"] == "HerschelBulkley"
     assert len(back.free_surface) == 3 and np.array_equal(back.free_surface[-1], r.free_surface[-1])
     assert sorted(p.name for p in (tmp_path / "fields").iterdir()) == [
-        "fe_squeeze_0000.h5", "fe_squeeze_0000.xdmf", "fe_squeeze_0002.h5", "fe_squeeze_0002.xdmf"]  # no temp left
+        "fe_squeeze_0000.h5", "fe_squeeze_0000.xdmf", "fe_squeeze_0002.h5", "fe_squeeze_0002.xdmf",
+        "fe_squeeze_series.xdmf"]  # no temp left
     # the field file of the last step holds what the history says, in SI units
     import h5py
 
@@ -180,6 +181,70 @@ def test_half_thickness_reduction_with_yield_stress_is_finite(tmp_path):
     o = np.argsort(x[top, 0])
     assert 2 * np.trapezoid(p[top][o], x[top, 0][o]) == pytest.approx(r.F[-1], rel=0.02)  # Pa × m = N/m
     assert np.all(np.isfinite(gd)) and gd.min() >= 0 and set(np.unique(yl)) <= {0.0, 1.0}
+
+
+def test_field_files_read_back_with_meshio_and_pyvista(tmp_path):
+    """Each saved step is one XDMF grid that meshio.read takes whole (the mesh, velocity
+    and pressure as point data, γ̇ and the yielded indicator as cell data, in SI), and
+    fe_squeeze_series.xdmf holds the steps as one time series, every step with its own
+    mesh, which pyvista (VTK's XDMF reader, as ParaView's) reads; meshio's time-series
+    reader, which needs one mesh for all steps, refuses it rather than mixing meshes.
+    (DOLFINx's own files: meshio.read refused them, "only one grid", and its
+    time-series reader found one field of the four.)"""
+    import xml.etree.ElementTree as ET
+
+    import h5py
+
+    meshio = pytest.importorskip("meshio")
+    law = bingham(10.0)
+    out = tmp_path / "fields"
+    r = fe_squeeze_under_gap(law, lambda t: H * (1 - 0.2 * t), 4 * H, 1.0, n_steps=2, mesh_size=0.25, m=1.0,
+                             max_thinning=0.1, progress=False, out_dir=out)
+    sizes = []
+    for i in range(3):
+        m = meshio.read(out / f"fe_squeeze_{i:04d}.xdmf")
+        n, (block,) = len(m.points), m.cells
+        assert block.type == "triangle" and block.data.max() == n - 1
+        assert set(m.point_data) == {"velocity_m_per_s", "pressure_Pa"}
+        assert set(m.cell_data) == {"gamma_dot_1_per_s", "yielded"}
+        u, p = m.point_data["velocity_m_per_s"], m.point_data["pressure_Pa"]
+        gd, yl = m.cell_data["gamma_dot_1_per_s"][0], m.cell_data["yielded"][0]
+        assert u.shape[0] == p.shape[0] == n and gd.shape[0] == yl.shape[0] == len(block.data)
+        assert m.points[:, 0].max() == pytest.approx(r.x_max[i], rel=1e-9)  # m
+        assert m.points[:, 1].max() == pytest.approx(0.5 * r.h[i], rel=1e-9)
+        top = np.abs(m.points[:, 1] - m.points[:, 1].max()) < 1e-9 * H
+        np.testing.assert_allclose(u[top, 1], -0.5 * r.V[i], rtol=1e-9)  # the wall closes at V/2, m/s
+        assert np.all(np.isfinite(p)) and gd.min() >= 0 and set(np.unique(yl)) <= {0.0, 1.0}
+        with h5py.File(out / f"fe_squeeze_{i:04d}.h5") as f:
+            assert f.attrs["time_s"] == pytest.approx(r.t[i]) and f.attrs["step"] == i
+        sizes.append((n, len(block.data)))
+    assert len(set(sizes)) == 3  # remeshed: every step its own mesh
+    # the series: every step whole, with its time, pointing to its own file
+    steps = ET.parse(out / "fe_squeeze_series.xdmf").getroot().find("Domain/Grid")
+    assert steps.get("CollectionType") == "Temporal" and len(steps) == 3
+    for i, g in enumerate(steps):
+        assert float(g.find("Time").get("Value")) == pytest.approx(r.t[i])
+        refs = {d.text.split(":")[0] for d in g.iter("DataItem")}
+        assert refs == {f"fe_squeeze_{i:04d}.h5"} and len(g.findall("Attribute")) == 4
+    with pytest.raises(meshio.ReadError):
+        with meshio.xdmf.TimeSeriesReader(out / "fe_squeeze_series.xdmf") as ts:
+            ts.read_points_cells()
+    # one instant writes the same pair and a series of one
+    fe_squeeze(law, H, 4 * H, V, mesh_size=0.25, m=1.0, out_dir=tmp_path / "one")
+    one = meshio.read(tmp_path / "one" / "fe_squeeze_0000.xdmf")
+    assert len(one.point_data) == 2 and len(one.cell_data) == 2
+    assert len(ET.parse(tmp_path / "one" / "fe_squeeze_series.xdmf").getroot().find("Domain/Grid")) == 1
+    try:
+        import pyvista
+    except ImportError:  # optional: meshio is the test extra's reader
+        return
+    reader = pyvista.get_reader(str(out / "fe_squeeze_series.xdmf"))
+    np.testing.assert_allclose(reader.time_values, r.t)
+    for t, (n, nc) in zip(r.t, sizes):
+        reader.set_active_time_value(t)
+        g = reader.read()
+        assert (g.n_points, g.n_cells) == (n, nc)
+        assert {"velocity_m_per_s", "pressure_Pa"} <= set(g.point_data) and "yielded" in g.cell_data
 
 
 def test_bad_inputs_raise_clear_errors():
