@@ -13,7 +13,8 @@ of ``/proc/meminfo``, else ``os.sysconf('SC_AVPHYS_PAGES')`` pages), what the pr
 control group still allows (cgroup v2 ``memory.max`` − ``memory.current``, or v1
 ``memory.limit_in_bytes`` − ``memory.usage_in_bytes``), and what its address-space
 limit still allows (``RLIMIT_AS``, e.g. ``ulimit -v``, less the current size). When
-none of them can be read, nothing is refused.
+none of them can be read, nothing is refused. :func:`check_memory` reuses a reading for
+a second (``_FRESH_S``), so that loops that check every pass do not read it every pass.
 
 Importing this module is light (standard library only).
 """
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 
 from .errors import InputError
 
@@ -99,6 +101,20 @@ def available_memory() -> int | None:
     return min(found) if found else None
 
 
+_FRESH_S = 1.0  # s: check_memory reuses a reading this recent (a window's passes each check)
+_reading = [None, None, -math.inf]  # the function read, its value, when (time.monotonic)
+
+
+def _available_recent() -> int | None:
+    """:func:`available_memory`, read again when the last reading is older than
+    ``_FRESH_S`` (a reading opens several files under /proc and /sys, and a process
+    window checks twice a pass)."""
+    now = time.monotonic()
+    if _reading[0] is not available_memory or now - _reading[2] > _FRESH_S:
+        _reading[:] = [available_memory, available_memory(), now]
+    return _reading[1]
+
+
 def _gb(n: float) -> str:
     g = n / GB
     return f"{g:.3g}" if g < 1000 else f"{g:,.0f}"
@@ -120,7 +136,7 @@ def check_memory(what: str, n_bytes: float, *, comm=None, error: type[InputError
     need = n_bytes * size
     message = None
     if comm is None or comm.rank == 0:
-        avail = available_memory()
+        avail = _available_recent()
         if not math.isfinite(need) or (avail is not None and need > avail):
             where = f" ({size} MPI ranks, each holding them)" if size > 1 else ""
             have = f"the {_gb(avail)} GB available" if avail is not None else "any machine has"
