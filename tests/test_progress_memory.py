@@ -278,8 +278,8 @@ def _growth_per_step(run, n=1000):
 
 def test_the_estimates_are_what_the_histories_hold():
     """The bytes a step that the checks count are what the histories take (the traced
-    peak grows by that much per output step; the old histories of Python tuples took
-    about five times more)."""
+    peak grows by that much per output step; the squeeze history as a list of Python
+    tuples took several times more)."""
     curve = FlowCurve(LAW)
     quiet = {"curve": curve, "progress": False}
     for run in (lambda k: squeeze_under_pressure(LAW, H, W, lambda t: 2e5, 1e-3, n_steps=k, **quiet),
