@@ -33,9 +33,29 @@ KIND = "cfpeek.rheology_table"
 F_MOVE_ALL = 0.955
 R_F_YIELD = 0.9
 
+#: The largest friction share R_f a table may hold. R_f = τ_fric/τ_RVE, and the melt's
+#: share τ_RVE − τ_fric is small where the springs carry the load and then of either
+#: sign (it is the melt's force on the South fibres, against which the free fibres'
+#: springs push): R_f exceeds 1 slightly there (the shipped paper-mesh table's runs
+#: reach 1.0034: ``max(RheologyTable.load(shipped_table()).R_f_runs)``). The bound
+#: catches values no sweep gives, not that excess.
+R_F_MAX = 1.05
+
+#: Relative slack of the table's identities (η = τ/γ̇, R_f = τ_fric/τ) and bounds: a
+#: table written by hand with six digits still passes; a changed array does not.
+_RTOL = 1e-6
+
 
 class TableError(InputError):
-    """A rheology table that cannot be built or read (names the problem)."""
+    """A rheology table that cannot be built or read (names the file, the dataset and
+    the bad value)."""
+
+
+def _floats(v, name: str) -> np.ndarray:
+    try:
+        return np.asarray(v, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise TableError(f"{name} must be numbers ({e})") from None
 
 
 @dataclass
@@ -49,6 +69,14 @@ class RheologyTable:
         seeds: (m,) the packing seeds (−1 for a packing without one).
         R_f_yield, f_move_all: the rules (see the module docstring).
         provenance: dict (per-run provenance, mesh, law, analysis, wall times).
+
+    Checked when made (and so when read): every array finite, of the table's shape;
+    η, τ > 0 with η = τ/γ̇; τ_fric ≥ 0 with R_f = τ_fric/τ; R_f in [0, R_F_MAX]
+    (:data:`R_F_MAX`); f_move in [0, 1]; R_f_yield and f_move_all in (0, 1]; seeds
+    integers ≥ −1 (identities and bounds to a relative 1e-6). Not demanded: f_move
+    rising with the rate (it need not for one packing: a fibre can stick again at a
+    higher rate), nor τ (the law that reads a table keeps its stress non-decreasing).
+    A table that fails raises :class:`TableError` naming the dataset and the value.
     """
 
     gamma_dot: np.ndarray
@@ -70,22 +98,24 @@ class RheologyTable:
              "eta_law": "Pa s"}
 
     def __post_init__(self):
-        g = np.asarray(self.gamma_dot, dtype=float).ravel()
+        g = _floats(self.gamma_dot, "gamma_dot").ravel()
         if g.size < 2:
             raise TableError(f"a rheology table needs at least two rates, got {g.size}")
         if not np.all(np.isfinite(g)) or np.any(g <= 0):
-            raise TableError(f"rates must be finite and positive; bad value {g[~(np.isfinite(g) & (g > 0))][0]!r}")
+            raise TableError(f"gamma_dot: rates must be finite and positive; bad value "
+                             f"{float(g[~(np.isfinite(g) & (g > 0))][0])!r}")
         if np.any(np.diff(g) <= 0):
             i = int(np.nonzero(np.diff(g) <= 0)[0][0])
-            raise TableError(f"rates must increase strictly; rate {i + 1} ({g[i + 1]:g} 1/s) follows {g[i]:g} 1/s")
+            raise TableError(f"gamma_dot: rates must increase strictly; rate {i + 1} ({g[i + 1]:g} 1/s) follows "
+                             f"{g[i]:g} 1/s")
         self.gamma_dot = g
         for k in ("eta_runs", "tau_runs", "tau_fric_runs", "R_f_runs", "f_move_runs"):
-            a = np.atleast_2d(np.asarray(getattr(self, k), dtype=float))
-            if a.shape[1] != g.size:
-                raise TableError(f"{k} has {a.shape[1]} rates per run, the table {g.size}")
+            a = np.atleast_2d(_floats(getattr(self, k), k))
+            if a.ndim != 2 or a.shape[1] != g.size:
+                raise TableError(f"{k} has {a.shape[-1]} rates per run, the table {g.size}")
             if not np.all(np.isfinite(a)):
                 bad = np.argwhere(~np.isfinite(a))[0]
-                raise TableError(f"{k} is not finite in run {bad[0]} at {g[bad[1]]:g} 1/s")
+                raise TableError(f"{k} is not finite in run {bad[0]} at {g[bad[1]]:g} 1/s: {float(a[tuple(bad)])!r}")
             setattr(self, k, a)
         m = self.eta_runs.shape[0]
         for k in ("tau_runs", "tau_fric_runs", "R_f_runs", "f_move_runs"):
@@ -95,10 +125,43 @@ class RheologyTable:
             a = getattr(self, k)
             if np.any(a <= 0):
                 bad = np.argwhere(a <= 0)[0]
-                raise TableError(f"{k} must be positive: {a[tuple(bad)]!r} in run {bad[0]} at {g[bad[1]]:g} 1/s")
-        self.seeds = np.asarray(self.seeds, dtype=int).ravel()
-        if self.seeds.size != m:
-            raise TableError(f"{self.seeds.size} seeds for {m} runs")
+                raise TableError(f"{k} must be positive: {float(a[tuple(bad)])!r} in run {bad[0]} at {g[bad[1]]:g} 1/s")
+        tau = self.tau_runs
+        self._check("eta_runs", np.abs(self.eta_runs * g - tau) > _RTOL * tau, self.eta_runs,
+                    "is not tau_runs / gamma_dot")
+        self._check("tau_fric_runs", self.tau_fric_runs < -_RTOL * tau, self.tau_fric_runs,
+                    "must be ≥ 0 (a friction stress)")
+        self._check("R_f_runs", np.abs(self.R_f_runs * tau - self.tau_fric_runs) > _RTOL * tau, self.R_f_runs,
+                    "is not tau_fric_runs / tau_runs")
+        self._check("R_f_runs", (self.R_f_runs < -_RTOL) | (self.R_f_runs > R_F_MAX), self.R_f_runs,
+                    f"is outside [0, {R_F_MAX:g}] (the friction share of the stress)")
+        self._check("f_move_runs", (self.f_move_runs < -_RTOL) | (self.f_move_runs > 1 + _RTOL), self.f_move_runs,
+                    "is outside [0, 1] (a fraction of the fibres)")
+        for k in ("R_f_yield", "f_move_all"):
+            v = getattr(self, k)
+            try:
+                v = float(v)
+            except (TypeError, ValueError):
+                raise TableError(f"{k} must be a number in (0, 1], got {v!r}") from None
+            if not (math.isfinite(v) and 0.0 < v <= 1.0):
+                raise TableError(f"{k} must be a number in (0, 1], got {v!r}")
+            setattr(self, k, v)
+        seeds = np.asarray(self.seeds).ravel()
+        if seeds.size != m:
+            raise TableError(f"{seeds.size} seeds for {m} runs")
+        if seeds.size and (seeds.dtype.kind not in "iub" and not (seeds.dtype.kind == "f" and np.all(np.isfinite(seeds))
+                                                                    and np.all(seeds == np.round(seeds)))):
+            raise TableError(f"seeds must be integers (−1 for a packing without one), got {seeds.tolist()!r}")
+        self.seeds = seeds.astype(int)
+        if np.any(self.seeds < -1):
+            raise TableError(f"seeds must be ≥ 0 (or −1 for a packing without one), got {self.seeds.tolist()!r}")
+        if not isinstance(self.provenance, dict):
+            raise TableError(f"provenance must be a dict, got {type(self.provenance).__name__}")
+
+    def _check(self, name: str, bad: np.ndarray, values: np.ndarray, what: str) -> None:
+        if np.any(bad):
+            i, j = np.argwhere(bad)[0]
+            raise TableError(f"{name} {what}: {float(values[i, j])!r} in run {i} at {self.gamma_dot[j]:g} 1/s")
 
     # ---------------------------------------------------------------------------------
     @classmethod
@@ -226,29 +289,26 @@ class RheologyTable:
     def save(self, path) -> None:
         """HDF5, atomically: the per-run arrays, the derived curves (for readers in other
         languages), the scalars and rules as attributes, units on every dataset."""
-        import h5py
+        from .io import h5_writer
 
-        from .io import atomic_path
-
-        with atomic_path(path) as tmp:
-            with h5py.File(tmp, "w") as h:
-                h.attrs["kind"] = KIND
-                h.attrs["version"] = 1
-                h.attrs["R_f_yield"] = self.R_f_yield
-                h.attrs["f_move_all"] = self.f_move_all
-                for k, v in self.summary().items():
-                    h.attrs[k] = v
-                h.attrs["provenance"] = json.dumps(self.provenance, default=str)
-                h.attrs["rules"] = ("tau_y: tau_RVE where mean R_f >= R_f_yield; rate_y_max: first rate where mean "
-                                    "f_move reaches f_move_all, linear in f_move against log10 rate; tau_y_max: "
-                                    "tau_RVE there, log-log; eta_law: tau_y_max/rate below rate_y_max, eta_RVE above")
-                for k in self.ARRAYS:
-                    ds = h.create_dataset(k, data=np.asarray(getattr(self, k)))
-                    ds.attrs["unit"] = self.UNITS[k]
-                g = h.create_group("derived")
-                for k in self.DERIVED:
-                    ds = g.create_dataset(k, data=np.asarray(getattr(self, k)))
-                    ds.attrs["unit"] = self.UNITS[k]
+        with h5_writer(path, digest=False) as h:  # no digest: a table is for editing, and is checked by content
+            h.attrs["kind"] = KIND
+            h.attrs["version"] = 1
+            h.attrs["R_f_yield"] = self.R_f_yield
+            h.attrs["f_move_all"] = self.f_move_all
+            for k, v in self.summary().items():
+                h.attrs[k] = v
+            h.attrs["provenance"] = json.dumps(self.provenance, default=str)
+            h.attrs["rules"] = ("tau_y: tau_RVE where mean R_f >= R_f_yield; rate_y_max: first rate where mean "
+                                "f_move reaches f_move_all, linear in f_move against log10 rate; tau_y_max: "
+                                "tau_RVE there, log-log; eta_law: tau_y_max/rate below rate_y_max, eta_RVE above")
+            for k in self.ARRAYS:
+                ds = h.create_dataset(k, data=np.asarray(getattr(self, k)))
+                ds.attrs["unit"] = self.UNITS[k]
+            g = h.create_group("derived")
+            for k in self.DERIVED:
+                ds = g.create_dataset(k, data=np.asarray(getattr(self, k)))
+                ds.attrs["unit"] = self.UNITS[k]
 
     @classmethod
     def load(cls, path) -> "RheologyTable":
@@ -275,6 +335,16 @@ class RheologyTable:
             missing = [k for k in cls.ARRAYS if k not in h]
             if missing:
                 raise TableError(f"{path}: missing datasets {missing}")
-            arrays = {k: h[k][()] for k in cls.ARRAYS}
-            return cls(R_f_yield=float(h.attrs["R_f_yield"]), f_move_all=float(h.attrs["f_move_all"]),
-                       provenance=json.loads(h.attrs.get("provenance", "{}")), **arrays)
+            missing = [k for k in ("R_f_yield", "f_move_all") if k not in h.attrs]
+            if missing:
+                raise TableError(f"{path}: missing attributes {missing}")
+            try:
+                arrays = {k: h[k][()] for k in cls.ARRAYS}
+                prov = json.loads(h.attrs.get("provenance", "{}"))
+            except (OSError, TypeError, ValueError) as e:
+                raise TableError(f"{path}: unreadable content ({e})") from None
+            try:
+                return cls(R_f_yield=h.attrs["R_f_yield"], f_move_all=h.attrs["f_move_all"], provenance=prov,
+                           **arrays)
+            except TableError as e:
+                raise TableError(f"{path}: {e}") from None

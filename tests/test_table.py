@@ -96,3 +96,71 @@ def test_missing_or_foreign_file(tmp_path):
         h.attrs["kind"] = "something else"
     with pytest.raises(TableError, match="not a cfpeek rheology table"):
         RheologyTable.load(tmp_path / "other.h5")
+
+
+# --- implausible tables are refused on load, naming the file, the dataset and the value ----------
+
+def _tampered(tmp_path, edit):
+    import h5py
+
+    p = tmp_path / "table.h5"
+    _table(runs=2, noise=0.05).save(p)
+    with h5py.File(p, "r+") as h:
+        edit(h)
+    return p
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda h: h["f_move_runs"].__setitem__((0, 2), 1.2), r"f_move_runs is outside \[0, 1\].*1\.2 in run 0 at 1 1/s"),
+    (lambda h: h["R_f_runs"].__setitem__((1, 0), np.nan), "R_f_runs is not finite in run 1 at 0.01 1/s: nan"),
+    (lambda h: h.attrs.__setitem__("f_move_all", np.nan), r"f_move_all must be a number in \(0, 1\], got nan"),
+    (lambda h: h.attrs.__setitem__("R_f_yield", 1.5), r"R_f_yield must be a number in \(0, 1\], got 1.5"),
+    (lambda h: h["eta_runs"].__setitem__((0, 3), 10 * h["eta_runs"][0, 3]), "eta_runs is not tau_runs / gamma_dot"),
+    (lambda h: h["tau_fric_runs"].__setitem__((0, 1), -h["tau_fric_runs"][0, 1]), "tau_fric_runs must be ≥ 0"),
+    (lambda h: h["R_f_runs"].__setitem__((0, 4), 0.5), "R_f_runs is not tau_fric_runs / tau_runs"),
+    (lambda h: h["seeds"].__setitem__(0, -7), "seeds must be ≥ 0"),
+    (lambda h: h.attrs.__setitem__("provenance", "{not json"), "unreadable content"),
+    (lambda h: h.attrs.__delitem__("R_f_yield"), r"missing attributes \['R_f_yield'\]"),
+])
+def test_implausible_table_files_are_refused_naming_the_file(tmp_path, edit, needle):
+    """f_move > 1, a NaN attribute, a scaled array, a negative friction stress ... in a
+    table file: TableError naming the file, the dataset and the value (was: loaded, and
+    straight into the law)."""
+    p = _tampered(tmp_path, edit)
+    with pytest.raises(TableError, match=needle) as err:
+        RheologyTable.load(p)
+    assert str(err.value).startswith(str(p))
+
+
+def test_the_command_line_refuses_an_implausible_table_with_exit_2(tmp_path):
+    p = _tampered(tmp_path, lambda h: h["f_move_runs"].__setitem__((0, 2), 1.2))
+    out = subprocess.run([sys.executable, "-m", "macro.cli", "law", str(p)], capture_output=True, text=True)
+    assert out.returncode == 2 and str(p) in out.stderr and "f_move_runs" in out.stderr, out.stderr
+
+
+def test_what_physics_allows_is_not_refused():
+    """f_move need not rise with the rate for one packing (seed 1 at the paper mesh:
+    0.359 at 0.01, 0.333 at 0.0316 1/s); R_f can exceed 1 slightly where the springs
+    carry the load (the shipped table's runs: up to 1.0034)."""
+    from macro.data import shipped_table
+
+    t = _table(f_move=(0.2, 0.359, 0.333, 1.0, 1.0), R_f=(1.003, 0.99, 0.95, 0.5, 0.05))
+    assert t.f_move[2] < t.f_move[1]
+    shipped = RheologyTable.load(shipped_table())
+    assert 1.0 < shipped.R_f_runs.max() < 1.01
+    assert np.any(np.diff(shipped.f_move_runs, axis=1) < 0)  # seed 1's dip, kept
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(f_move_runs=[[0.2, 0.5, 1.0 + 1e-3, 1.0, 1.0]]), "f_move_runs is outside"),
+    (dict(R_f_runs=[[1.2] * 5], tau_fric_runs=[1.2 * G]), r"R_f_runs is outside \[0, 1.05\]"),
+    (dict(R_f_yield=0.0), "R_f_yield must be"),
+    (dict(f_move_all=float("inf")), "f_move_all must be"),
+    (dict(seeds=[0.5]), "seeds must be integers"),
+])
+def test_implausible_tables_are_refused_when_made(kw, match):
+    base = dict(gamma_dot=G, eta_runs=[[1.0] * 5], tau_runs=[G], tau_fric_runs=[G], R_f_runs=[[1.0] * 5],
+                f_move_runs=[[1.0] * 5], seeds=[0])
+    base.update(kw)
+    with pytest.raises(TableError, match=match):
+        RheologyTable(**base)
