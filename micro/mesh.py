@@ -133,6 +133,66 @@ def _size_function(cell: PeriodicCell, spec: MeshSpec):
     return size
 
 
+class _SizeCallback:
+    """The size function as gmsh calls it (through ctypes), made safe to interrupt.
+
+    An exception raised in a ctypes callback cannot leave it: ctypes prints "Exception
+    ignored on calling ctypes callback" and gmsh carries on, so a Ctrl-C was lost and
+    the run went on. Here the first exception (a KeyboardInterrupt too) is kept, every
+    later call returns ``h_max`` at once so that gmsh finishes quickly, and
+    :meth:`raise_pending` raises it once gmsh has returned. While it is active (a
+    ``with`` block, main thread only) SIGINT only sets a flag, so the interrupt cannot
+    strike between the callback's statements either; the previous handler is restored,
+    and called, after gmsh returns.
+    """
+
+    def __init__(self, size, h_max: float):
+        self.size = size
+        self.h_max = float(h_max)
+        self.error: BaseException | None = None
+        self._sigint = None
+        self._previous = None
+
+    def __call__(self, dim, tag, x, y, z, lc):
+        if self.error is not None or self._sigint is not None:
+            return self.h_max
+        try:
+            return self.size(dim, tag, x, y, z, lc)
+        except BaseException as e:  # noqa: BLE001 - kept, and raised after gmsh returns
+            self.error = e
+            return self.h_max
+
+    def _on_sigint(self, signum, frame):
+        self._sigint = (signum, frame)
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._on_sigint)
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            previous, self._previous = self._previous, None
+            if self._sigint is not None:  # the interrupt, now as the previous handler takes it
+                if callable(previous):
+                    previous(*self._sigint)
+                elif previous == signal.SIG_DFL:
+                    signal.raise_signal(signal.SIGINT)
+        return False
+
+    def raise_pending(self) -> None:
+        """Raise the exception the size function raised, if any."""
+        if self.error is not None:
+            err, self.error = self.error, None
+            raise err
+
+
 def _self_image_gap(cell: PeriodicCell):
     g = [t[0] for t in cell.pair_gaps()]
     return min(g) if g else np.inf
@@ -177,15 +237,19 @@ def mesh_arrays(cell: PeriodicCell, spec: MeshSpec = MeshSpec()) -> MeshArrays:
     Raises:
         ValueError: ``spec.h_min`` larger than twice the narrowest gap.
         GeometryError: a cell gmsh cannot mesh as required.
+        KeyboardInterrupt: Ctrl-C while gmsh meshed (after gmsh has returned).
     """
     from ._gmsh import gmsh_model
 
     _check_spec(cell, spec)
     t0 = time.perf_counter()
     with gmsh_model("cell") as gmsh:
-        _build(gmsh, cell, spec)
+        size = _SizeCallback(_size_function(cell, spec), spec.h_max)
+        _build(gmsh, cell, spec, size)
         m = gmsh.model.mesh
-        m.generate(2)
+        with size:  # an interrupt (Ctrl-C) or an error in the size function stops the meshing ...
+            m.generate(2)
+        size.raise_pending()  # ... and is raised here, after gmsh has returned
         tags, xyz, _ = m.getNodes()
         index = np.full(int(tags.max()) + 1, -1, dtype=np.int64)
         index[tags.astype(np.int64)] = np.arange(tags.size)
@@ -334,6 +398,7 @@ def mesh_cell(cell: PeriodicCell, spec: MeshSpec = MeshSpec(), comm=None, *, gho
     Raises:
         ValueError: ``spec.h_min`` larger than twice the narrowest gap (on every rank).
         GeometryError: a cell gmsh cannot mesh as required (on every rank).
+        KeyboardInterrupt: Ctrl-C while gmsh meshed on rank 0 (on every rank).
     """
     from ._dolfinx import MPI
 
@@ -347,13 +412,15 @@ def mesh_cell(cell: PeriodicCell, spec: MeshSpec = MeshSpec(), comm=None, *, gho
             err = e
         except Exception as e:  # gmsh's own errors: decided on every rank, not a hang
             err = GeometryError(f"gmsh could not mesh the cell: {e}")
+        except BaseException as e:  # an interrupt: every rank stops (the others wait below)
+            err = e
     err = comm.bcast(err, root=0)
     if err is not None:
         raise err
     return build_mesh(arrays, cell, spec, comm, ghost_facets=ghost_facets)
 
 
-def _build(gmsh, cell: PeriodicCell, spec: MeshSpec) -> None:
+def _build(gmsh, cell: PeriodicCell, spec: MeshSpec, size=None) -> None:
     occ = gmsh.model.occ
     rect = occ.addRectangle(0.0, 0.0, 0.0, cell.Lx, cell.Ly)
     disks, owner = [], []
@@ -425,4 +492,4 @@ def _build(gmsh, cell: PeriodicCell, spec: MeshSpec) -> None:
     gmsh.option.setNumber("Mesh.Algorithm", 6)
     gmsh.option.setNumber("Mesh.MeshSizeMax", spec.h_max)
     gmsh.option.setNumber("Mesh.MeshSizeMin", spec.h_min)
-    gmsh.model.mesh.setSizeCallback(_size_function(cell, spec))
+    gmsh.model.mesh.setSizeCallback(_size_function(cell, spec) if size is None else size)
