@@ -289,7 +289,12 @@ class RVEResult:
 
     def save(self, path) -> None:
         """Write to HDF5 atomically (one dataset per quantity with its unit; setup, law,
-        mesh, provenance and wall times as JSON attributes)."""
+        mesh, provenance and wall times as JSON attributes; the content digest).
+
+        Raises:
+            micro.io.WriteError: the file cannot be written (a full disk, a read-only
+                folder), naming it.
+        """
         from .io import write_h5_record
 
         write_h5_record(path, "cfpeek.rve", arrays={k: getattr(self, k) for k in self.ARRAYS}, units=self.UNITS,
@@ -297,13 +302,125 @@ class RVEResult:
                         attrs={"analysis": self.analysis, "dP_req": self.dP_req})
 
     @classmethod
-    def load(cls, path) -> "RVEResult":
-        """Read a file written by :meth:`save` (h5py and numpy only)."""
+    def load(cls, path, *, require_digest: bool = False) -> "RVEResult":
+        """Read a file written by :meth:`save` (h5py and numpy only), checked: its
+        content digest (``require_digest``: there must be one, as in a cache entry)
+        and :meth:`problem`.
+
+        Raises:
+            FileNotFoundError: no such file.
+            micro.errors.DataError: not an RVE record, changed after it was written,
+                or implausible values (naming the file and the quantity).
+        """
+        from .errors import DataError
         from .io import read_h5_record
 
-        d = read_h5_record(path, "cfpeek.rve", arrays=cls.ARRAYS, meta=cls.META, attrs=("analysis", "dP_req"))
+        try:
+            d = read_h5_record(path, "cfpeek.rve", arrays=cls.ARRAYS, meta=cls.META, attrs=("analysis", "dP_req"),
+                               require_digest=require_digest)
+        except KeyError as e:
+            raise DataError(path, f"incomplete RVE record ({e.args[0] if e.args else e})") from None
         d["analysis"], d["dP_req"] = str(d["analysis"]), float(d["dP_req"])
-        return cls(**d)
+        res = cls(**d)
+        problem = res.problem()
+        if problem is not None:
+            raise DataError(path, problem)
+        return res
+
+    def problem(self) -> str | None:
+        """What makes this result implausible (None if nothing): arrays of the wrong
+        shape or type, non-finite values, rates not positive or repeated, and the
+        identities a sweep satisfies: η_RVE γ̇ = τ_RVE, R_f τ_RVE = τ_fric, f_move = the
+        fraction of spring fibres that moved, n_sliding = the number that moved,
+        f_move and the pressure area fractions in [0, 1], P_min ≥ 0, ``banded`` = (P_min
+        ≤ ΔP_req) for the platens (identities to a relative 1e-9)."""
+        try:
+            return self._problem()
+        except (KeyError, TypeError, ValueError, IndexError) as e:
+            return f"malformed RVE result ({type(e).__name__}: {e})"
+
+    def _problem(self) -> str | None:
+        from .rates import same_rate
+
+        if self.analysis not in ("quasi-steady", "transient"):
+            return f"analysis is {self.analysis!r}, not 'quasi-steady' or 'transient'"
+        nf = int(self.setup["cell"]["n_fibres"])
+        sf = [int(k) for k in self.setup["spring_fibres"]]
+        if any(not 0 <= k < nf for k in sf):
+            return f"spring fibres {sf} are not all among the {nf} fibres"
+        g = np.asarray(self.gamma_dot)
+        if g.ndim != 1 or g.size == 0:
+            return f"gamma_dot must be a non-empty list of rates, got shape {g.shape}"
+        n = g.size
+        shapes = {"pressure_stats": (n, len(PRESSURE_STATS)), "U": (n, nf, 2), "displacement": (n, nf, 2),
+                  "sliding": (n, nf, 2), "spring_force": (n, nf, 2), "moved": (n, nf), "D_p": (n, nf),
+                  "D_s": (n, nf)}
+        for k in self.ARRAYS:
+            a = np.asarray(getattr(self, k))
+            want = shapes.get(k, (n,))
+            if a.shape != want:
+                return f"{k} has shape {a.shape}, expected {want}"
+            kind = "b" if k in ("banded", "sliding", "moved") else "iu" if k == "n_sliding" else "f"
+            if a.dtype.kind not in kind:
+                return f"{k} has type {a.dtype}, expected {'bool' if kind == 'b' else 'int' if kind == 'iu' else 'float'}"
+            if kind == "f" and k != "pressure_stats" and not np.all(np.isfinite(a)):
+                return f"{k} is not finite at {_where(a, ~np.isfinite(a), g)}"
+        if np.any(g <= 0):
+            return f"gamma_dot holds a rate ≤ 0: {float(g[g <= 0][0])!r}"
+        for i in range(n - 1):
+            if np.any(same_rate(g[i + 1:], g[i])):
+                return f"gamma_dot holds the rate {g[i]:g} 1/s twice"
+        tau, eta, tf, Rf = (np.asarray(getattr(self, k)) for k in ("tau_RVE", "eta_RVE", "tau_fric", "R_f"))
+        scale = np.maximum(np.abs(tau), np.abs(eta * g))
+        bad = np.abs(eta * g - tau) > _RTOL * scale
+        if bad.any():
+            return f"eta_RVE is not tau_RVE / gamma_dot at {_where(eta, bad, g)}"
+        bad = np.where(tau != 0, np.abs(Rf * tau - tf) > _RTOL * np.maximum(np.abs(tau), np.abs(tf)), Rf != 0)
+        if bad.any():
+            return f"R_f is not tau_fric / tau_RVE at {_where(Rf, bad, g)}"
+        moved = np.asarray(self.moved)
+        fm = np.asarray(self.f_move)
+        want = moved[:, sf].mean(axis=1) if sf else np.zeros(n)
+        bad = np.abs(fm - want) > 1e-12
+        if bad.any():
+            return f"f_move is not the fraction of spring fibres that moved at {_where(fm, bad, g)}"
+        bad = np.asarray(self.n_sliding) != moved.sum(axis=1)
+        if bad.any():
+            return f"n_sliding is not the number of fibres that moved at {_where(self.n_sliding, bad, g)}"
+        ps = np.asarray(self.pressure_stats, dtype=float)
+        for c in (0, 3):
+            frac = ps[:, c]
+            bad = ~np.isfinite(frac) | (frac < 0) | (frac > 1 + _RTOL)
+            if bad.any():
+                return f"pressure_stats {PRESSURE_STATS[c]} is outside [0, 1] at {_where(frac, bad, g)}"
+            some = frac > 0
+            bad = some & ~(np.isfinite(ps[:, c + 1]) & np.isfinite(ps[:, c + 2]) & (ps[:, c + 2] >= 0))
+            if bad.any():
+                return f"pressure_stats {PRESSURE_STATS[c + 1]}/{PRESSURE_STATS[c + 2]} are not finite at " \
+                       f"{_where(ps[:, c + 1], bad, g)}"
+        pm = np.asarray(self.P_min)
+        if np.any(pm < 0):
+            return f"P_min is negative at {_where(pm, pm < 0, g)}"
+        if self.setup.get("loading") == "platens":
+            if not (math.isfinite(self.dP_req) and self.dP_req > 0):
+                return f"dP_req is {self.dP_req!r}, not a positive pressure"
+            bad = np.asarray(self.banded) != (pm <= self.dP_req)
+            if bad.any():
+                return f"banded is not P_min <= dP_req at {_where(self.banded, bad, g)}"
+        return None
+
+
+#: Relative slack of the identities an RVE result is checked against (they hold to
+#: round-off: each is one floating-point operation when the result is made).
+_RTOL = 1e-9
+
+
+def _where(a, bad, g) -> str:
+    """'<value> at <rate> 1/s' for the first bad entry (over the first axis: the rate)."""
+    idx = np.argwhere(np.asarray(bad))[0]
+    v = np.asarray(a)[tuple(idx)]
+    v = v.item() if hasattr(v, "item") else v
+    return f"{float(g[idx[0]]):g} 1/s (value {v!r})"
 
 
 def _mesh_spec(mesh):
@@ -662,15 +779,17 @@ def run_rve(setup: RVESetup | None = None, *, law="maxwell", rates=DEFAULT_RATES
 
 def _inputs_key(setup: RVESetup, law: MeltLaw, mesh, analysis: str, n_steps: int) -> str:
     """A digest of every input of one arrangement's sweep but the rates (each rate is a
-    run of its own, cached by :mod:`micro.rates`), and the library version."""
+    run of its own, cached by :mod:`micro.rates`), and of the code that computes it
+    (:func:`~micro.provenance.code_digest` of this module: its source, the source of
+    every micro module it imports, the FE stack's versions)."""
     import hashlib
 
-    from . import __version__
+    from .provenance import code_digest
 
     name, spec = _mesh_spec(mesh)
     blob = json.dumps({"setup": setup.describe(), "law": law.parameters(), "mesh": asdict(spec),
                        "analysis": analysis, "n_steps": int(n_steps) if analysis == "transient" else 0,
-                       "version": __version__}, sort_keys=True, default=float)
+                       "code": code_digest(__name__)}, sort_keys=True, default=float)
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
@@ -698,6 +817,7 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
     """
     from pathlib import Path
 
+    from .io import sendable
     from .mesh import mesh_arrays
     from .rates import merge_rates, missing_rates, select_rates
 
@@ -720,19 +840,25 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
     name, spec = _mesh_spec(mesh)
     setups = {seed: RVESetup(cell=rve_cell(seed), seed=seed, **(setup_kw or {})) for seed in seeds}
     keys = {seed: _inputs_key(setups[seed], law_obj, mesh, analysis, n_steps) for seed in seeds}
-    # what the cache holds, read once (by rank 0) for every seed
+    # what the cache holds, read once (by rank 0) for every seed; an entry that fails its
+    # checks (digest, identities, finite values) or was made by other inputs or other
+    # code is computed again, never used
     old = {}
     if out_dir is not None and comm.rank == 0:
         for seed in seeds:
             path = out_dir / f"rve_seed{seed}.h5"
             if path.is_file():
                 try:
-                    r = RVEResult.load(path)
-                except Exception as e:  # noqa: BLE001 - an unreadable cache file is recomputed, on every rank
-                    log.warning("arrangement %d: cache file %s unreadable (%s); computing it again", seed, path, e)
+                    r = RVEResult.load(path, require_digest=True)
+                except Exception as e:  # noqa: BLE001 - an unusable cache file is recomputed, on every rank
+                    log.warning("arrangement %d: cache file %s is not usable (%s); computing it again", seed, path,
+                                e)
                     continue
                 if r.provenance.get("inputs_key") == keys[seed]:
                     old[seed] = r
+                else:
+                    log.info("arrangement %d: cache file %s was made by other inputs or another version of the "
+                             "code; computing it again", seed, path)
     old = comm.bcast(old, root=0)
     todo = {seed: missing_rates(old.get(seed), rates) for seed in seeds}
     compute = [seed for seed in seeds if todo[seed].size]
@@ -758,9 +884,11 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
             if g == colour and sub.rank == 0:
                 try:
                     arr = mesh_arrays(setups[seed].cell, spec)
-                except Exception as e:  # delivered, and raised where the packing is solved
+                except BaseException as e:  # delivered, and raised where the packing is solved
                     arr = e
                 comm.send(arr, dest=root_of(solver_of[seed]), tag=_MESH_TAG)
+                if not isinstance(arr, Exception) and isinstance(arr, BaseException):
+                    raise arr  # interrupted: this rank stops too (decided on every rank below)
         received = {}
         jobs = [seed for seed in compute if solver_of[seed] == colour]
         for n, seed in enumerate(jobs):
@@ -770,13 +898,13 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
                 if arrays is None:
                     try:
                         arrays = mesh_arrays(setups[seed].cell, spec)
-                    except Exception as e:  # after the hand-over below: a sender never waits in vain
-                        arrays = e
+                    except BaseException as e:  # after the hand-over below: a sender never waits in vain;
+                        arrays = e  # an interrupt too is the group's, raised on every rank of it
                 if n == 0:
                     for s2, g in ahead.items():
                         if solver_of[s2] == colour:
                             received[s2] = comm.recv(source=root_of(g), tag=_MESH_TAG)
-            failed = sub.bcast(arrays if isinstance(arrays, Exception) else None, root=0)
+            failed = sub.bcast(arrays if isinstance(arrays, BaseException) else None, root=0)
             if failed is not None:
                 raise failed
             model = RVEModel(setups[seed], law=law_obj, mesh=mesh, analysis=analysis, n_steps=n_steps, comm=sub,
@@ -799,22 +927,24 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
                     computed.append(seed)
                     n_rates[seed] = int(todo[seed].size)
                 except Exception as e:  # noqa: BLE001
-                    problem = f"arrangement {seed}: {type(e).__name__}: {e}"
+                    problem = sendable(e)
             problem = sub.bcast(problem, root=0)
             if problem is not None:
-                raise RuntimeError(problem)
-    except Exception as e:  # decided on every rank below, not left to hang the others
+                raise problem
+    except BaseException as e:  # decided on every rank below, not left to hang the others (an interrupt too)
         error = e
     finally:
         sub.Free()
-    parts = comm.allgather((mine, computed, n_rates,
-                            None if error is None else (comm.rank, f"{type(error).__name__}: {error}")))
+    parts = comm.allgather((mine, computed, n_rates, None if error is None else (comm.rank, sendable(error))))
     errs = [p[3] for p in parts if p[3] is not None]
+    if any(isinstance(e, KeyboardInterrupt) for _, e in errs):
+        raise error if isinstance(error, KeyboardInterrupt) else KeyboardInterrupt()
     if errs:
-        rank, e = errs[0]
         if error is not None:
             raise error
-        raise RuntimeError(f"arrangement sweep failed on rank {rank}: {e}")
+        rank, e = errs[0]
+        log.error("arrangement sweep failed on rank %d: %s: %s", rank, type(e).__name__, e)
+        raise e
     allres, info = {}, {"computed": [], "loaded": [s for s in seeds if s not in compute], "rates_computed": {}}
     for m, c, nr, _ in parts:
         allres.update(m)

@@ -162,7 +162,12 @@ class TwoFibreResult:
 
     def save(self, path) -> None:
         """Write to HDF5 (atomically): one dataset per quantity with its unit, the
-        setup, law, mesh and provenance as JSON attributes."""
+        setup, law, mesh and provenance as JSON attributes, the content digest.
+
+        Raises:
+            micro.io.WriteError: the file cannot be written (a full disk, a read-only
+                folder), naming it.
+        """
         from .io import write_h5_record
 
         write_h5_record(path, "cfpeek.two_fibre", arrays={k: getattr(self, k) for k in self.ARRAYS}, units=self.UNITS,
@@ -171,15 +176,96 @@ class TwoFibreResult:
                         attrs={"analysis": self.analysis, "wall_s": self.wall_s})
 
     @classmethod
-    def load(cls, path) -> "TwoFibreResult":
-        """Read a file written by :meth:`save` (h5py and numpy only)."""
+    def load(cls, path, *, require_digest: bool = False) -> "TwoFibreResult":
+        """Read a file written by :meth:`save` (h5py and numpy only), checked: its
+        content digest (``require_digest``: there must be one, as in a cache entry)
+        and :meth:`problem`.
+
+        Raises:
+            FileNotFoundError: no such file.
+            micro.errors.DataError: not a two-fibre record, changed after it was
+                written, or implausible values (naming the file and the quantity).
+        """
+        from .errors import DataError
         from .io import read_h5_record
 
-        d = read_h5_record(path, "cfpeek.two_fibre", arrays=cls.ARRAYS, meta=("setup", "law", "mesh", "provenance"),
-                           attrs=("analysis", "wall_s"))
-        d["setup"] = TwoFibreSetup(**d["setup"])
+        try:
+            d = read_h5_record(path, "cfpeek.two_fibre", arrays=cls.ARRAYS,
+                               meta=("setup", "law", "mesh", "provenance"), attrs=("analysis", "wall_s"),
+                               require_digest=require_digest)
+        except KeyError as e:
+            raise DataError(path, f"incomplete two-fibre record ({e.args[0] if e.args else e})") from None
+        try:
+            d["setup"] = TwoFibreSetup(**d["setup"])
+        except (TypeError, ValueError) as e:
+            raise DataError(path, f"the setup is not a two-fibre setup ({e})") from None
         d["analysis"], d["wall_s"] = str(d["analysis"]), float(d["wall_s"])
-        return cls(**d)
+        res = cls(**d)
+        problem = res.problem()
+        if problem is not None:
+            raise DataError(path, problem)
+        return res
+
+    def problem(self) -> str | None:
+        """What makes this result implausible (None if nothing): arrays of the wrong
+        shape or type, non-finite values, rates not positive or repeated, and what a
+        sweep satisfies by construction: v_s = γ̇ h_f, η = (F_x/A)/γ̇, d = d_cl,
+        F_y,FF ≥ 0 with ``in_contact`` = (F_y,FM ≤ F_N), a separation rate ≥ 0, and the
+        friction F_x,FF = μ_f F_y,FF (Coulomb; relative 1e-9)."""
+        from .rates import same_rate
+
+        if self.analysis not in ("quasi-steady", "transient"):
+            return f"analysis is {self.analysis!r}, not 'quasi-steady' or 'transient'"
+        g = np.asarray(self.gamma_dot)
+        if g.ndim != 1 or g.size == 0:
+            return f"gamma_dot must be a non-empty list of rates, got shape {g.shape}"
+        for k in self.ARRAYS:
+            a = np.asarray(getattr(self, k))
+            if a.shape != g.shape:
+                return f"{k} has shape {a.shape}, expected {g.shape}"
+            if k == "in_contact":
+                if a.dtype.kind != "b":
+                    return f"in_contact has type {a.dtype}, expected bool"
+            elif a.dtype.kind != "f":
+                return f"{k} has type {a.dtype}, expected float"
+            elif not np.all(np.isfinite(a)):
+                return f"{k} is not finite at {_where(a, ~np.isfinite(a), g)}"
+        if np.any(g <= 0):
+            return f"gamma_dot holds a rate ≤ 0: {float(g[g <= 0][0])!r}"
+        for i in range(g.size - 1):
+            if np.any(same_rate(g[i + 1:], g[i])):
+                return f"gamma_dot holds the rate {g[i]:g} 1/s twice"
+        st = self.setup
+
+        def off(a, b):  # a ≠ b beyond round-off, relative to their size
+            a, b = np.asarray(a, dtype=float), np.broadcast_to(np.asarray(b, dtype=float), np.shape(a))
+            return np.abs(a - b) > _RTOL * np.maximum(np.abs(a), np.abs(b))
+
+        checks = (("v_s", off(self.v_s, g * st.h_f), "is not gamma_dot h_f"),
+                  ("eta", off(self.eta * g, self.F_x / st.area * 1e6), "is not (F_x / A) / gamma_dot"),
+                  ("d", off(self.d, st.d_cl), "is not the clearance d_cl"),
+                  ("F_y_FF", np.asarray(self.F_y_FF) < 0, "is negative (a contact force pushes)"),
+                  ("in_contact", np.asarray(self.in_contact) != (np.asarray(self.F_y_FM) <= st.F_N),
+                   "is not F_y_FM <= F_N"),
+                  ("separation_rate", np.asarray(self.separation_rate) < 0, "is negative (fibre 2 leaves fibre 1)"))
+        if st.friction == "coulomb":
+            checks += (("F_x_FF", off(self.F_x_FF, st.mu_f * np.asarray(self.F_y_FF)), "is not mu_f F_y_FF"),)
+        for k, bad, what in checks:
+            if np.any(bad):
+                return f"{k} {what} at {_where(getattr(self, k), bad, g)}"
+        return None
+
+
+#: Relative slack of the identities a two-fibre result is checked against (each is one
+#: or two floating-point operations when the result is made).
+_RTOL = 1e-9
+
+
+def _where(a, bad, g) -> str:
+    """'<rate> 1/s (value <value>)' for the first bad entry."""
+    i = int(np.argmax(np.asarray(bad)))
+    v = np.asarray(a)[i]
+    return f"{float(g[i]):g} 1/s (value {v.item()!r})"
 
 
 def _contact_and_friction(setup: TwoFibreSetup, Fy_FM: float):
