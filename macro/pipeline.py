@@ -6,11 +6,16 @@ has a ``[two_fibre]`` with polymer, an ``[rve]`` or an ``[fe]`` section; a
 macro-only scene runs on numpy, scipy and h5py.
 
 Caching. Every micro sweep is cached under ``cache_dir`` with a key made of every
-input but the rates and the library version; a file holds the rates computed so far,
-and a run computes only the rates it lacks (:mod:`micro.rates`), saving as it goes, so
-an interrupted sweep resumes. The two-fibre sweep is saved every few rates; the RVE
-sweep per arrangement (its rates share one factorisation). Output files are written
-atomically.
+input but the rates and of the code that computes it (the source of the micro modules
+it runs through and the FE stack's versions, :func:`micro.provenance.code_digest`); a
+file holds the rates computed so far, and a run computes only the rates it lacks
+(:mod:`micro.rates`), saving as it goes, so an interrupted sweep resumes. The two-fibre
+sweep is saved every few rates; the RVE sweep per arrangement (its rates share one
+factorisation). A cache file made by other code, or that fails its checks (content
+digest, finite values, identities), is computed again with a warning, never used.
+Output files are written atomically; a cache or output folder that cannot be written
+stops the run before any computing, on every rank; a failed run removes the output
+folder it made if nothing was written to it.
 
 MPI. Under ``mpiexec -n N`` the RVE arrangements are split over the ranks (groups of
 ``[rve] group_size`` ranks, one by default) and gathered into one table, the same as
@@ -47,12 +52,35 @@ def default_cache_dir() -> Path:
     return Path(base) / "cfpeek"
 
 
-def _digest(obj) -> str:
-    from . import __version__ as macro_version
-    from micro import __version__ as micro_version
+def _digest(obj, code: str | None = None) -> str:
+    """A digest (hex, 20 digits) of ``obj`` (plain data), and with ``code`` (a micro
+    module, e.g. ``"micro.two_fibre"``) of the code that computes it
+    (:func:`micro.provenance.code_digest`)."""
+    blob = {"inputs": obj}
+    if code is not None:
+        from micro.provenance import code_digest
 
-    blob = json.dumps({"inputs": obj, "versions": [micro_version, macro_version]}, sort_keys=True, default=float)
-    return hashlib.sha256(blob.encode()).hexdigest()[:20]
+        blob["code"] = code_digest(code)
+    return hashlib.sha256(json.dumps(blob, sort_keys=True, default=float).encode()).hexdigest()[:20]
+
+
+def _cached_two_fibre(path: Path, key: str):
+    """The two-fibre result cached at ``path`` if it is usable (it passes its checks
+    and was made by the same inputs and code, ``key``), else None (with a warning if
+    the file is damaged)."""
+    from micro.two_fibre import TwoFibreResult
+
+    if not path.is_file():
+        return None
+    try:
+        old = TwoFibreResult.load(path, require_digest=True)
+    except Exception as e:  # noqa: BLE001 - an unusable cache file is computed again
+        log.warning("two-fibre cache file %s is not usable (%s); computing it again", path, e)
+        return None
+    if old.provenance.get("inputs_key") != key:
+        log.info("two-fibre cache file %s was made by another version of the code; computing it again", path)
+        return None
+    return old
 
 
 @dataclass
@@ -105,7 +133,7 @@ def _melt_law(scene: Scene):
 
 def _two_fibre(scene: Scene, law, cache: Path, comm, progress: bool) -> tuple[dict, dict]:
     from micro.rates import merge_rates, missing_rates, select_rates
-    from micro.two_fibre import DEFAULT_MESH, TwoFibreModel, TwoFibreResult, TwoFibreSetup
+    from micro.two_fibre import DEFAULT_MESH, TwoFibreModel, TwoFibreSetup
 
     c = scene["two_fibre"]
     rates = expand_rates(c["rates"])
@@ -131,16 +159,11 @@ def _two_fibre(scene: Scene, law, cache: Path, comm, progress: bool) -> tuple[di
                       "n_steps": c["n_steps"] if analysis == "transient" else 0}
             if fibre_path == "moving":  # (the aligned runs keep their cache keys)
                 key_in["path"] = fibre_path
-            key = _digest(key_in)
-            path = cache / "two_fibre" / f"{variant}_{key}.h5"
-            old = None
-            if path.is_file():
-                try:
-                    old = TwoFibreResult.load(path)
-                except (OSError, ValueError, KeyError):
-                    old = None
+            key = _digest(key_in, code="micro.two_fibre")  # checked in the file: a new code replaces the entry
+            path = cache / "two_fibre" / f"{variant}_{_digest(key_in)}.h5"
+            old = _cached_two_fibre(path, key) if rank0 else None
             if comm is not None:
-                old = comm.bcast(old if rank0 else None, root=0)
+                old = comm.bcast(old, root=0)
             todo = missing_rates(old, rates)
             if todo.size:
                 mkey = (analysis, fibre_path)
@@ -151,8 +174,8 @@ def _two_fibre(scene: Scene, law, cache: Path, comm, progress: bool) -> tuple[di
                     new = models[mkey].run(chunk, friction=friction, show_progress=progress)
                     new.provenance["inputs_key"] = key
                     old = merge_rates(old, new)
-                    if rank0:
-                        old.save(path)
+                    old.provenance["inputs_key"] = key
+                    _on_rank0(comm, lambda: old.save(path))  # a failed write stops every rank here
             out[variant] = select_rates(old, rates)
             info[variant] = {"rates_computed": int(todo.size), "rates_cached": int(rates.size - todo.size),
                              "cache": str(path)}
@@ -337,27 +360,52 @@ def _fe(scene: Scene, table, out: Path, comm):
 
 def _on_rank0(comm, fn):
     """Run ``fn()`` on rank 0 only, and let every rank know whether it failed, so that no
-    rank is left waiting in a collective call while rank 0 has stopped."""
+    rank is left waiting in a collective call while rank 0 has stopped: rank 0's error
+    (or interrupt) is raised on every rank, as the same class with the same message.
+    Returns what ``fn`` returned on rank 0, None on the others."""
     if comm is None or comm.size == 1:
         return fn()
-    err = None
+    from micro.io import sendable
+
+    err, value = None, None
     if comm.rank == 0:
         try:
-            fn()
-        except Exception as e:  # noqa: BLE001 - re-raised below, on every rank
+            value = fn()
+        except BaseException as e:  # noqa: BLE001 - re-raised below, on every rank
             err = e
-    told = comm.bcast(None if err is None else (type(err).__name__, str(err), isinstance(err, SceneError)), root=0)
+    told = comm.bcast(None if err is None else sendable(err), root=0)
     if err is not None:
         raise err
     if told is not None:
-        name, msg, scene_error = told
-        raise SceneError(msg) if scene_error else RuntimeError(f"rank 0 failed: {name}: {msg}")
+        log.debug("rank 0 failed: %s: %s", type(told).__name__, told)
+        raise told
+    return value
 
 
 def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = True, report: bool = True) -> RunResult:
     """Run ``scene`` (a :class:`~macro.scene.Scene`, a TOML path or a built-in name) into
     ``out_dir``, with micro sweeps cached under ``cache_dir`` (default
-    :func:`default_cache_dir`). Returns the :class:`RunResult` (on every rank)."""
+    :func:`default_cache_dir`). Returns the :class:`RunResult` (on every rank).
+
+    A cache or output folder that cannot be written raises
+    :class:`~micro.io.WriteError` (naming it) on every rank before anything is
+    computed; a run that fails (or is interrupted) removes the output folder, and the
+    parents, it made if nothing was written to them."""
+    made: list = []
+    try:
+        return _run_scene(scene, out_dir, cache_dir=cache_dir, comm=comm, progress=progress, report=report,
+                          made=made)
+    except BaseException:
+        if made:  # rank 0 made them (the others hold none)
+            from micro.io import remove_empty_folders
+
+            remove_empty_folders(made)
+        raise
+
+
+def _run_scene(scene, out_dir, *, cache_dir, comm, progress: bool, report: bool, made: list) -> RunResult:
+    """:func:`run_scene`; the folders it makes for the output are added to ``made``."""
+    from micro.io import prepare_folder
     from micro.provenance import provenance
 
     t_start = time.perf_counter()
@@ -369,9 +417,9 @@ def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = Tru
         from micro._dolfinx import MPI
 
         comm = MPI.COMM_WORLD
-    rank0 = comm is None or comm.rank == 0
-    if rank0:
-        out.mkdir(parents=True, exist_ok=True)
+    if scene.has("two_fibre") or scene.has("rve"):  # the stages that cache: checked before any computing
+        _on_rank0(comm, lambda: prepare_folder(cache, "cache"))
+    made.extend(_on_rank0(comm, lambda: prepare_folder(out, "output")) or [])
     res = RunResult(scene=scene, out=out)
     law = None
     if scene.has("rve") or (scene.has("two_fibre") and scene["two_fibre"]["polymer"]):

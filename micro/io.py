@@ -41,7 +41,8 @@ import numpy as np
 from .errors import DataError, RunError
 
 __all__ = ["WriteError", "atomic_path", "clear_stale_temporaries", "write_bytes", "write_json", "read_commented_csv", "h5_writer",
-           "write_h5_record", "read_h5_record", "content_digest", "check_digest", "DIGEST_ATTR", "STALE_AGE_S"]
+           "write_h5_record", "read_h5_record", "content_digest", "check_digest", "prepare_folder", "remove_empty_folders", "sendable",
+           "DIGEST_ATTR", "STALE_AGE_S"]
 
 log = logging.getLogger(__name__)
 
@@ -387,3 +388,52 @@ def read_h5_record(path, kind: str, *, arrays, meta, attrs=(), require_digest: b
             raise DataError(path, f"unreadable metadata ({e})") from None
         out.update({k: h.attrs[k] for k in attrs})
     return out
+
+
+# --- folders and errors under MPI ----------------------------------------------------------
+
+def prepare_folder(path, what: str = "output") -> list[Path]:
+    """Make folder ``path`` (and its parents) if need be and check that a file can be
+    made in it. Returns the folders it made, deepest first (for
+    :func:`remove_empty_folders` when the run that wanted them fails).
+
+    Raises:
+        WriteError: the folder cannot be made or written (read-only, no permission,
+            a file in the way), naming it and saying which folder it is (``what``).
+    """
+    path = Path(path)
+    made = []
+    p = path
+    while not p.exists() and p != p.parent:
+        made.append(p)
+        p = p.parent
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".cfpeek-probe-", dir=path)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        remove_empty_folders(made)
+        raise WriteError(path, f"the {what} folder cannot be written: {_reason(e)}") from e
+    return made
+
+
+def remove_empty_folders(folders) -> None:
+    """Remove each of ``folders`` (deepest first) that is empty; leave the others."""
+    for f in folders:
+        try:
+            Path(f).rmdir()
+        except OSError:
+            break  # not empty (or gone): nor are the folders above it
+
+
+def sendable(e: BaseException) -> BaseException:
+    """``e`` if it survives pickling (so one MPI rank can send it to the others), else
+    a RuntimeError with its type and message."""
+    import pickle
+
+    try:
+        pickle.loads(pickle.dumps(e))
+        return e
+    except Exception:  # noqa: BLE001
+        return RuntimeError(f"{type(e).__name__}: {e}")
