@@ -139,8 +139,9 @@ class _SizeCallback:
     An exception raised in a ctypes callback cannot leave it: ctypes prints "Exception
     ignored on calling ctypes callback" and gmsh carries on, so a Ctrl-C was lost and
     the run went on. Here the first exception (a KeyboardInterrupt too) is kept, every
-    later call returns ``h_max`` at once so that gmsh finishes quickly, and
-    :meth:`raise_pending` raises it once gmsh has returned. While it is active (a
+    later call returns ``h_max`` at once, and :meth:`raise_pending` raises it once gmsh
+    has returned (gmsh cannot be stopped from a callback: it finishes the pass it is
+    in, whose work after the sizes are known the callback does not shorten). While it is active (a
     ``with`` block, main thread only) SIGINT only sets a flag, so the interrupt cannot
     strike between the callback's statements either; the previous handler is restored,
     and called, after gmsh returns.
