@@ -851,13 +851,13 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
                 try:
                     r = RVEResult.load(path, require_digest=True)
                 except Exception as e:  # noqa: BLE001 - an unusable cache file is recomputed, on every rank
-                    log.warning("arrangement %d: cache file %s is not usable (%s); computing it again", seed, path,
+                    log.warning("arrangement %s: cache file %s is not usable (%s); computing it again", seed, path,
                                 e)
                     continue
                 if r.provenance.get("inputs_key") == keys[seed]:
                     old[seed] = r
                 else:
-                    log.info("arrangement %d: cache file %s was made by other inputs or another version of the "
+                    log.info("arrangement %s: cache file %s was made by other inputs or another version of the "
                              "code; computing it again", seed, path)
     old = comm.bcast(old, root=0)
     todo = {seed: missing_rates(old.get(seed), rates) for seed in seeds}
