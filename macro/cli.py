@@ -178,10 +178,12 @@ def check_files(scene) -> list[str]:
     """Read the files ``scene`` refers to as :func:`macro.pipeline.run_scene` would:
     the ``[melt] data`` (read and fitted), the ``[table] source`` (read, and made into the
     process law when a stage needs one) and the ``[rve] packings`` (read, and checked as
-    RVEs of the scene's loading). Returns one line per file read; raises the first
+    RVEs of the scene's loading), after refusing sizes that cannot fit in memory
+    (:func:`macro.pipeline.preflight`). Returns one line per file read; raises the first
     problem (an :class:`~micro.errors.InputError` naming the file: exit 2)."""
     from . import pipeline
 
+    pipeline.preflight(scene)  # sizes that cannot fit in memory
     out = []
     m = scene.data.get("melt", {})
     if m.get("data") is not None and m.get("law") != "newtonian":

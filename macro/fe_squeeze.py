@@ -813,12 +813,12 @@ def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact, series: list | N
     HDF5 root has the step's ``time_s`` and ``step``), then the time series of the
     steps saved so far, ``series`` with this one (:data:`SERIES_NAME`). Returns the
     series (its entries are rank 0's; the other ranks get an empty list)."""
-    from micro._dolfinx import dolfinx
+    from micro._dolfinx import MPI, dolfinx
 
     import ufl
     from dolfinx import fem
 
-    from micro.io import atomic_path
+    from micro.io import WriteError, atomic_path
 
     prob = sol.problem
     msh = prob.mesh
@@ -858,36 +858,51 @@ def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact, series: list | N
         tmp_dir.mkdir()
     prob.comm.barrier()
     msh.geometry.x[:] *= L
+    failed = None
     try:
         with dolfinx.io.XDMFFile(prob.comm, str(tmp_dir / f"{name}.xdmf"), "w") as xf:
             xf.write_mesh(msh)
             for f in (uf, pf, gd, yl):
                 xf.write_function(f, t)
+    except (RuntimeError, OSError) as e:  # DOLFINx's HDF5 writer on a full disk: "Failed to close HDF5 file"
+        failed = f"{type(e).__name__}: {e}"
     finally:
         msh.geometry.x[:] /= L
-    prob.comm.barrier()
+    failed = prob.comm.allreduce([failed] if failed else [], op=MPI.SUM)  # decided on every rank
     problem = None
     series = list(series or [])
     if prob.comm.rank == 0:
         try:
+            if failed:
+                raise WriteError(out_dir / f"{name}.h5", f"the field file could not be written ({failed[0]}; a full "
+                                 "disk, a quota or a file-size limit)")
+            import io
+
             import h5py
 
+            from micro.io import write_bytes
+
             text, parts = _single_grid_xdmf((tmp_dir / f"{name}.xdmf").read_text(), name)
-            (tmp_dir / f"{name}.xdmf").write_text(text)
-            with h5py.File(tmp_dir / f"{name}.h5", "a") as h:
+            # the step's time on the HDF5 root, added in memory: HDF5 itself never writes
+            # to the disk again (it does not survive a failed write: micro.io)
+            buf = io.BytesIO((tmp_dir / f"{name}.h5").read_bytes())
+            with h5py.File(buf, "r+") as h:
                 h.attrs["time_s"], h.attrs["step"] = float(t), int(index)
             (out_dir / f"{name}.xdmf").unlink(missing_ok=True)  # no old .xdmf beside a new .h5
-            os.replace(tmp_dir / f"{name}.h5", out_dir / f"{name}.h5")
-            os.replace(tmp_dir / f"{name}.xdmf", out_dir / f"{name}.xdmf")
-            tmp_dir.rmdir()
+            write_bytes(out_dir / f"{name}.h5", buf.getvalue())
+            write_bytes(out_dir / f"{name}.xdmf", text.encode())
             series.append((index, t, parts))
             with atomic_path(out_dir / SERIES_NAME) as tmp:
                 tmp.write_text(_series_xdmf(series))
+        except WriteError as e:
+            problem = e
         except (OSError, RunError) as e:
-            problem = f"could not write the field file {out_dir / name}.xdmf or {out_dir / SERIES_NAME}: {e}"
+            problem = WriteError(out_dir / f"{name}.xdmf", f"the field file or {SERIES_NAME} could not be written: {e}")
+        finally:
+            shutil.rmtree(tmp_dir, ignore_errors=True)
     problem = prob.comm.bcast(problem, root=0)  # decided on every rank
     if problem is not None:
-        raise OSError(problem)
+        raise problem
     return series
 
 

@@ -39,7 +39,7 @@ import numpy as np
 
 from .scene import Scene, SceneError, expand_rates, load_scene
 
-__all__ = ["RunResult", "run_scene", "default_cache_dir"]
+__all__ = ["RunResult", "run_scene", "default_cache_dir", "preflight"]
 
 log = logging.getLogger(__name__)
 
@@ -474,6 +474,30 @@ def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = Tru
         raise
 
 
+def preflight(scene: Scene, comm=None) -> None:
+    """Refuse, before any stage runs, the sizes a scene's macro stages could not hold in
+    memory: the process window (its points and one pass's histories) and the FE
+    history. The stages check again when they allocate; checking here spares a run
+    that would compute its micro sweeps for minutes and then stop. Raises SceneError
+    naming the section and the GB needed (decided on rank 0, on every rank)."""
+    from micro.resources import check_memory
+
+    if scene.has("process"):
+        from .process_window import window_bytes
+
+        c = scene["process"]
+        n = expand_rates(c["speeds"]).size * expand_rates(c["pressures"]).size
+        check_memory(f"{scene.source}: [process] a window of {n} points (speeds × pressures) with n_steps = "
+                     f"{c['n_steps']}", window_bytes(n, c["n_steps"], _surface(c) is not None), comm=comm,
+                     error=SceneError)
+    if scene.has("fe"):
+        from .fe_squeeze import history_bytes
+
+        c = scene["fe"]
+        check_memory(f"{scene.source}: [fe] n_steps = {c['n_steps']} output steps (the FE squeeze history)",
+                     history_bytes(c["n_steps"], c["mesh_size"], 4), comm=comm, error=SceneError)
+
+
 def _run_scene(scene, out_dir, *, cache_dir, comm, progress: bool, report: bool, made: list) -> RunResult:
     """:func:`run_scene`; the folders it makes for the output are added to ``made``."""
     from micro.io import prepare_folder
@@ -488,6 +512,7 @@ def _run_scene(scene, out_dir, *, cache_dir, comm, progress: bool, report: bool,
         from micro._dolfinx import MPI
 
         comm = MPI.COMM_WORLD
+    preflight(scene, comm)  # sizes that cannot fit: refused before any computing
     if scene.has("two_fibre") or scene.has("rve"):  # the stages that cache: checked before any computing
         _on_rank0(comm, lambda: prepare_folder(cache, "cache"))
     made.extend(_on_rank0(comm, lambda: prepare_folder(out, "output")) or [])

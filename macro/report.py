@@ -682,7 +682,8 @@ def _fe(res) -> list[str]:
     L.append("* known errors: the FE/thin-film ladders and the regularisation error against m are on "
              "docs/results/fe_squeeze.md")
     if sc["fe"]["fields"]:
-        L.append("* fields for ParaView: `fields/`")
+        L.append("* fields for ParaView, meshio and pyvista: `fields/fe_squeeze_NNNN.xdmf` (a step each), "
+                 "`fields/fe_squeeze_series.xdmf` (the time series)")
     return L + [""]
 
 

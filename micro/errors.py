@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["CfpeekError", "InputError", "DataError", "RunError"]
+__all__ = ["CfpeekError", "InputError", "DataError", "MissingFileError", "RunError"]
 
 
 class CfpeekError(Exception):
@@ -45,6 +45,11 @@ class DataError(InputError):
 
     def __reduce__(self):  # picklable (MPI broadcasts errors between ranks)
         return (type(self), (self.path, self.problem))
+
+
+class MissingFileError(DataError, FileNotFoundError):
+    """A file the input names that does not exist (also a ``FileNotFoundError``, so
+    ``except FileNotFoundError`` keeps working)."""
 
 
 class RunError(CfpeekError, RuntimeError):

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DataError, RunError
+from .errors import DataError, MissingFileError, RunError
 
 __all__ = ["WriteError", "atomic_path", "clear_stale_temporaries", "write_bytes", "write_json", "read_commented_csv",
            "decode_utf8", "h5_writer",
@@ -244,7 +244,7 @@ def read_commented_csv(path, what: str = "data") -> tuple[list[str], list[list[s
 
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"{what} file not found: {path}")
+        raise MissingFileError(path, f"{what} file not found")
     try:
         text = decode_utf8(path, path.read_bytes(), what)
     except OSError as e:
@@ -396,7 +396,7 @@ def read_h5_record(path, kind: str, *, arrays, meta, attrs=(), require_digest: b
 
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"{path} does not exist")
+        raise MissingFileError(path, "does not exist")
     try:
         h = h5py.File(path, "r")
     except OSError as e:

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, MissingFileError
 
 __all__ = ["RheologyTable", "TableError"]
 
@@ -324,7 +324,7 @@ class RheologyTable:
 
         path = Path(path)
         if not path.is_file():
-            raise FileNotFoundError(f"rheology table {path} does not exist")
+            raise MissingFileError(path, "the rheology table does not exist")
         try:
             h = h5py.File(path, "r")
         except OSError as err:

@@ -50,3 +50,20 @@ def test_cli_exits_2_for_a_geometry_error(monkeypatch, capsys):
     monkeypatch.setattr(cli, "_run", bad_run)
     assert cli.main(["run", "default"]) == 2
     assert "fibres 3 and 7 overlap" in capsys.readouterr().err
+
+
+def test_a_missing_file_is_an_input_error_and_a_file_not_found_error(tmp_path):
+    """The readers raise MissingFileError: one base class for the CLI (exit 2, the file
+    named), and still a FileNotFoundError for callers that catch that."""
+    from micro.calibration import read_viscosity_csv
+    from micro.errors import MissingFileError
+    from micro.table import RheologyTable
+
+    for read, name in ((read_viscosity_csv, "melt.csv"), (RheologyTable.load, "table.h5")):
+        with pytest.raises(MissingFileError) as info:
+            read(tmp_path / name)
+        e = info.value
+        assert isinstance(e, InputError) and isinstance(e, FileNotFoundError) and e.path == tmp_path / name
+        assert str(tmp_path / name) in str(e)
+        back = pickle.loads(pickle.dumps(e))
+        assert type(back) is MissingFileError and str(back) == str(e)

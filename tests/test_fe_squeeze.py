@@ -357,3 +357,27 @@ def test_load_ramp_from_rest_is_sub_stepped_and_max_iter_is_honoured():
     crossing = np.array([[1.0, 0.0], [-0.5, 0.2], [1.0, 0.5]])  # through the symmetry axis
     with pytest.raises(FEConvergenceError, match="free surface from"):
         _mesh_quarter(MPI.COMM_WORLD, crossing, 0.5, 0.2, 0.05)
+
+
+def test_a_field_file_that_cannot_be_written_is_a_write_error_naming_it(tmp_path):
+    """A full disk while DOLFINx writes a step's fields (here the file-size limit,
+    RLIMIT_FSIZE, which Python turns into EFBIG): a WriteError naming the file, no
+    temporary folder left, the process intact (DOLFINx's HDF5 raised a bare
+    RuntimeError, "Failed to close HDF5 file", and the temporary folder stayed)."""
+    import resource
+
+    from micro.io import WriteError
+
+    law = bingham(10.0)
+    run = lambda out: fe_squeeze_under_gap(law, lambda t: H * (1 - 0.2 * t), 4 * H, 1.0, n_steps=1,  # noqa: E731
+                                           mesh_size=0.25, m=1.0, max_thinning=0.1, progress=False, out_dir=out)
+    run(tmp_path / "warm")  # the forms compiled and cached before the limit
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, hard))
+    try:
+        with pytest.raises(WriteError, match="fe_squeeze_0000") as info:
+            run(tmp_path / "full")
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+    assert "could not be written" in str(info.value)
+    assert list((tmp_path / "full").iterdir()) == []

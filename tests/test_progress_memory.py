@@ -289,3 +289,20 @@ def test_the_estimates_are_what_the_histories_hold():
     partial = _growth_per_step(lambda k: intimate_contact(LAW, SURF, lambda t: 2e5, 1e-7, n_steps=k, **quiet))
     assert partial == pytest.approx(CONTACT_STEP_BYTES, rel=0.05)
     assert POINT_BYTES == 8 * 9 + 8 + 1
+
+
+def test_a_window_that_cannot_fit_is_refused_before_the_micro_stages(tmp_path):
+    """The default scene (micro sweeps first) with a window of 10¹² points: refused at
+    once, naming the section and the GB, by `cfpeek check` and by the run, which
+    computes nothing and leaves no output folder."""
+    import time
+
+    from macro import cli
+
+    t0 = time.perf_counter()
+    args = ["--set", "process.speeds={from = 0.01, to = 1.0, n = 1000000}",
+            "--set", "process.pressures={from = 1e5, to = 7.5e5, n = 1000000}"]
+    assert cli.main(["check", "default", *args]) == 2
+    out = tmp_path / "out"
+    assert cli.main(["run", "default", "--out", str(out), "--cache", str(tmp_path / "cache"), *args]) == 2
+    assert time.perf_counter() - t0 < 30 and not out.exists() and not (tmp_path / "cache" / "rve").exists()
