@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["CfpeekError", "InputError", "DataError", "MissingFileError", "RunError"]
+__all__ = ["CfpeekError", "InputError", "DataError", "MissingFileError", "RunError", "WriteError"]
 
 
 class CfpeekError(Exception):
@@ -27,7 +27,22 @@ class InputError(CfpeekError, ValueError):
     """Input that cannot be used as given (the message names what and where)."""
 
 
-class DataError(InputError):
+class _FileProblem:
+    """A problem with one file: ``path`` and ``problem`` kept, the message made from them
+    (:attr:`_format`), picklable so that MPI can broadcast it between ranks."""
+
+    _format = "{path}: {problem}"
+
+    def __init__(self, path, problem: str):
+        self.path = Path(path)
+        self.problem = str(problem)
+        super().__init__(self._format.format(path=self.path, problem=self.problem))
+
+    def __reduce__(self):
+        return (type(self), (self.path, self.problem))
+
+
+class DataError(_FileProblem, InputError):
     """A data file that cannot be read or holds implausible values.
 
     Args:
@@ -38,14 +53,6 @@ class DataError(InputError):
         path: the file, as a :class:`~pathlib.Path`.
     """
 
-    def __init__(self, path, problem: str):
-        self.path = Path(path)
-        self.problem = str(problem)
-        super().__init__(f"{self.path}: {self.problem}")
-
-    def __reduce__(self):  # picklable (MPI broadcasts errors between ranks)
-        return (type(self), (self.path, self.problem))
-
 
 class MissingFileError(DataError, FileNotFoundError):
     """A file the input names that does not exist (also a ``FileNotFoundError``, so
@@ -54,3 +61,17 @@ class MissingFileError(DataError, FileNotFoundError):
 
 class RunError(CfpeekError, RuntimeError):
     """A run that failed on valid input (a solve, a mesh, a write)."""
+
+
+class WriteError(_FileProblem, RunError):
+    """A file that could not be written (a full disk, a read-only folder, ...).
+
+    Args:
+        path: the file (or folder) that could not be written.
+        problem: why (one line, e.g. the system's "No space left on device").
+
+    Attributes:
+        path: the file, as a :class:`~pathlib.Path`.
+    """
+
+    _format = "cannot write {path}: {problem}"

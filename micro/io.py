@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DataError, MissingFileError, RunError
+from .errors import DataError, MissingFileError, RunError, WriteError
 
 __all__ = ["WriteError", "atomic_path", "clear_stale_temporaries", "write_bytes", "write_json", "read_commented_csv",
            "decode_utf8", "h5_writer",
@@ -56,26 +56,6 @@ STALE_AGE_S = 3600.0
 #: errno values that mean "this file cannot be written here" (not a bug of the caller).
 _WRITE_ERRNOS = {getattr(errno, n) for n in ("ENOSPC", "EDQUOT", "EFBIG", "EROFS", "EACCES", "EPERM", "EIO",
                                              "ENOTDIR", "EISDIR", "ENAMETOOLONG") if hasattr(errno, n)}
-
-
-class WriteError(RunError):
-    """A file that could not be written (a full disk, a read-only folder, ...).
-
-    Args:
-        path: the file (or folder) that could not be written.
-        problem: why (one line, e.g. the system's "No space left on device").
-
-    Attributes:
-        path: the file, as a :class:`~pathlib.Path`.
-    """
-
-    def __init__(self, path, problem: str):
-        self.path = Path(path)
-        self.problem = str(problem)
-        super().__init__(f"cannot write {self.path}: {self.problem}")
-
-    def __reduce__(self):  # picklable (MPI broadcasts errors between ranks)
-        return (type(self), (self.path, self.problem))
 
 
 def _reason(err: OSError) -> str:

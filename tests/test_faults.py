@@ -184,13 +184,16 @@ _MPI_SAVE_FAILS = textwrap.dedent("""
     body = ('[two_fibre]\\nmesh = "coarse"\\nrates = [0.1, 1.0, 10.0, 100.0, 1000.0]\\nvariants = ["friction"]\\n'
             if STAGE == "two_fibre" else '[rve]\\nmesh = "coarse"\\nseeds = [0, 1]\\nrates = [1.0]\\n')
     sc = parse_scene('name = "s"\\n[melt]\\nlaw = "maxwell"\\n' + body)
+    # what each rank saw goes to a file of its own: mpiexec stops the job when one rank
+    # exits with 1, and may drop the other rank's stdout before it has forwarded it
+    said = __import__("pathlib").Path(sys.argv[4]) / f"rank{MPI.COMM_WORLD.rank}.txt"
     try:
         run_scene(sc, sys.argv[2], cache_dir=sys.argv[3], progress=False, report=False)
     except Exception as e:
-        print(f"rank {MPI.COMM_WORLD.rank}: {type(e).__name__}: {e}", flush=True)
-        MPI.COMM_WORLD.barrier()  # both have printed (mpiexec stops the job when a rank exits with 1)
+        said.write_text(f"rank {MPI.COMM_WORLD.rank}: {type(e).__name__}: {e}")
+        MPI.COMM_WORLD.barrier()  # both have written
         sys.exit(1)
-    print(f"rank {MPI.COMM_WORLD.rank}: no error", flush=True)
+    said.write_text(f"rank {MPI.COMM_WORLD.rank}: no error")
 """)
 
 
@@ -204,10 +207,10 @@ def test_a_save_that_fails_on_rank_0_mid_run_stops_every_rank(tmp_path, mpiexec,
     script = tmp_path / "job.py"
     script.write_text(SMALL_CELL + _MPI_SAVE_FAILS)
     rc, out, err = _run([mpiexec, "-n", "2", sys.executable, str(script), stage, str(tmp_path / "out"),
-                         str(tmp_path / "cache")], tmp_path, timeout=240)
+                         str(tmp_path / "cache"), str(tmp_path)], tmp_path, timeout=240)
     assert rc == 1, (rc, out, err)
     for rank in (0, 1):
-        line = next(ln for ln in out.splitlines() if ln.startswith(f"rank {rank}:"))
+        line = (tmp_path / f"rank{rank}.txt").read_text()
         assert line.startswith(f"rank {rank}: WriteError: cannot write {tmp_path / 'cache'}") and \
             ".h5: File too large" in line, out
 
