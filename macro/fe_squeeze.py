@@ -818,14 +818,13 @@ def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact, series: list | N
     import ufl
     from dolfinx import fem
 
+    from micro.collective import on_rank0
     from micro.io import WriteError, atomic_path
 
     prob = sol.problem
     msh = prob.mesh
+    comm = prob.comm
     out_dir = Path(out_dir)
-    if prob.comm.rank == 0:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    prob.comm.barrier()
     U = sol.rate_scale * L
     V1 = fem.functionspace(msh, ("Lagrange", 1, (2,)))
     Q1 = fem.functionspace(msh, ("Lagrange", 1))
@@ -853,10 +852,16 @@ def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact, series: list | N
     # half-written pair under the final names
     name = f"fe_squeeze_{index:04d}"
     tmp_dir = out_dir / f".{name}.tmp"
-    if prob.comm.rank == 0:
-        shutil.rmtree(tmp_dir, ignore_errors=True)  # what a crashed earlier write left
-        tmp_dir.mkdir()
-    prob.comm.barrier()
+
+    def folders():  # rank 0; a failure (a file in the way, a full disk) is raised on every rank
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            shutil.rmtree(tmp_dir, ignore_errors=True)  # what a crashed earlier write left
+            tmp_dir.mkdir()
+        except OSError as e:
+            raise WriteError(tmp_dir, f"the field folder cannot be made ({e.strerror or e})") from None
+
+    on_rank0(comm, folders)
     msh.geometry.x[:] *= L
     failed = None
     try:
@@ -868,10 +873,10 @@ def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact, series: list | N
         failed = f"{type(e).__name__}: {e}"
     finally:
         msh.geometry.x[:] /= L
-    failed = prob.comm.allreduce([failed] if failed else [], op=MPI.SUM)  # decided on every rank
-    problem = None
+    failed = comm.allreduce([failed] if failed else [], op=MPI.SUM)  # decided on every rank
     series = list(series or [])
-    if prob.comm.rank == 0:
+
+    def finish():  # rank 0: the one-grid .xdmf, the step's time, the final names, the series
         try:
             if failed:
                 raise WriteError(out_dir / f"{name}.h5", f"the field file could not be written ({failed[0]}; a full "
@@ -894,15 +899,13 @@ def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact, series: list | N
             series.append((index, t, parts))
             with atomic_path(out_dir / SERIES_NAME) as tmp:
                 tmp.write_text(_series_xdmf(series))
-        except WriteError as e:
-            problem = e
-        except (OSError, RunError) as e:
-            problem = WriteError(out_dir / f"{name}.xdmf", f"the field file or {SERIES_NAME} could not be written: {e}")
+        except OSError as e:
+            raise WriteError(out_dir / f"{name}.xdmf", f"the field file or {SERIES_NAME} could not be written: "
+                             f"{e}") from None
         finally:
             shutil.rmtree(tmp_dir, ignore_errors=True)
-    problem = prob.comm.bcast(problem, root=0)  # decided on every rank
-    if problem is not None:
-        raise problem
+
+    on_rank0(comm, finish)  # any failure of rank 0's (an unreadable file, an interrupt) on every rank
     return series
 
 

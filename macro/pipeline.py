@@ -37,6 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
+from micro.collective import on_rank0 as _on_rank0
+
 from .scene import Scene, SceneError, expand_rates, load_scene
 
 __all__ = ["RunResult", "run_scene", "default_cache_dir", "preflight"]
@@ -183,9 +185,7 @@ def _two_fibre(scene: Scene, law, cache: Path, comm, progress: bool) -> tuple[di
                 key_in["path"] = fibre_path
             key = _digest(key_in, code="micro.two_fibre")  # checked in the file: a new code replaces the entry
             path = cache / "two_fibre" / f"{variant}_{_digest(key_in)}.h5"
-            old = _cached_two_fibre(path, key) if rank0 else None
-            if comm is not None:
-                old = comm.bcast(old, root=0)
+            old = _on_rank0(comm, lambda: _cached_two_fibre(path, key), share=True)
             todo = missing_rates(old, rates)
             if todo.size:
                 mkey = (analysis, fibre_path)
@@ -409,8 +409,9 @@ def _fe(scene: Scene, table, out: Path, comm, progress: bool = True):
     hist = fe_squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"], gap_rate=rp.gap_rate,
                                 mesh_size=c["mesh_size"], m=c["m"], out_dir=(out / "fields") if c["fields"] else None,
                                 progress=progress and rank0, comm=comm)
-    thin = squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"], gap_rate=rp.gap_rate,
-                             progress=progress and rank0)
+    # the thin film beside it, on rank 0 (its memory check decided there), shared
+    thin = _on_rank0(comm, lambda: squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"],
+                                                     gap_rate=rp.gap_rate, progress=progress), share=True)
     k = int(np.argmax(hist.F))
     summary = {"rigid roller": f"gap {100 * c['gap_reduction']:g} % below {tape.thickness * 1e3:g} mm, radius "
                                f"{c['radius'] * 1e3:g} mm, {c['speed']:g} m/s: {rp.t_end * 1e3:.2f} ms under the roller",
@@ -428,30 +429,6 @@ def _fe(scene: Scene, table, out: Path, comm, progress: bool = True):
 
 
 # --- the run ---------------------------------------------------------------------------------
-
-def _on_rank0(comm, fn):
-    """Run ``fn()`` on rank 0 only, and let every rank know whether it failed, so that no
-    rank is left waiting in a collective call while rank 0 has stopped: rank 0's error
-    (or interrupt) is raised on every rank, as the same class with the same message.
-    Returns what ``fn`` returned on rank 0, None on the others."""
-    if comm is None or comm.size == 1:
-        return fn()
-    from micro.io import sendable
-
-    err, value = None, None
-    if comm.rank == 0:
-        try:
-            value = fn()
-        except BaseException as e:  # noqa: BLE001 - re-raised below, on every rank
-            err = e
-    told = comm.bcast(None if err is None else sendable(err), root=0)
-    if err is not None:
-        raise err
-    if told is not None:
-        log.debug("rank 0 failed: %s: %s", type(told).__name__, told)
-        raise told
-    return value
-
 
 def run_scene(scene, out_dir, *, cache_dir=None, comm=None, progress: bool = True, report: bool = True) -> RunResult:
     """Run ``scene`` (a :class:`~macro.scene.Scene`, a TOML path or a built-in name) into

@@ -92,6 +92,7 @@ PAPER = {
     },
     "two_fibre_no_polymer": Target("1 (friction only: F_x = μ_f F_N)", 1.0, 0.99, 1.01, DOC_TWO_FIBRE_RESULTS),
     "f_move": {
+        0.001: Target("≤ 0.25 (below 0.01 1/s)", 0.25, 0.0, 0.25, DOC_RVE, bound=True),
         0.01: _approx(0.25, DOC_RVE, "≈ 0.25 (≤ 0.25 below)", fraction=True),
         0.5: _approx(0.63, DOC_RVE, "≈ 0.63", fraction=True),
         4.0: _approx(0.955, DOC_RVE, "≈ 0.955 (42 of 44, by 2-4 1/s)", fraction=True),

@@ -225,15 +225,32 @@ def _or_newtonian(kind: str, d: ViscosityData, full, k: int, strain=None) -> Fit
     n = le.size
     floor = n * (n * np.finfo(float).eps * max(1.0, float(np.abs(le).max()))) ** 2  # rounding of the log10 values
     rss_n = max(float(np.sum(r_n**2)), floor)
-    res = None
+    res, failed = None, None
     if rss_n > floor:  # constant data: nothing but η to fit
-        res = full()
-        if _bic(max(n * res.rms_log10**2, floor), n, k) < _bic(rss_n, n, 1):
-            return res
+        try:
+            res = full()
+        except FitError as e:
+            # a law that cannot be fitted to data with no trend: scatter about one value.
+            # The trend is judged by a straight line in log η against log γ̇ (BIC, 2
+            # parameters against 1); data with one are a real failure of the fit
+            lg = np.log10(d.gamma_dot)
+            line = np.polyfit(lg, le, 1) if np.ptp(lg) > 0 else None
+            rss_l = max(float(np.sum((np.polyval(line, lg) - le) ** 2)), floor) if line is not None else rss_n
+            if _bic(rss_l, n, 2) < _bic(rss_n, n, 1):
+                raise
+            failed = str(e)
+        else:
+            if _bic(max(n * res.rms_log10**2, floor), n, k) < _bic(rss_n, n, 1):
+                return res
     lo, hi = d.gamma_dot[0], d.gamma_dot[-1]
-    why = (f"one viscosity, {eta:.6g} Pa·s" if res is None else
-           f"viscosity {d.eta.min():.6g} to {d.eta.max():.6g} Pa·s; the {kind} fit's BIC is not better than the "
-           "Newtonian law's")
+    if failed is not None:
+        why = (f"viscosity {d.eta.min():.6g} to {d.eta.max():.6g} Pa·s with no trend in log eta against log rate; "
+               f"the {kind} fit did not converge ({failed})")
+    elif res is None:
+        why = f"one viscosity, {eta:.6g} Pa·s"
+    else:
+        why = (f"viscosity {d.eta.min():.6g} to {d.eta.max():.6g} Pa·s; the {kind} fit's BIC is not better than the "
+               "Newtonian law's")
     note = (f"the data show no rate dependence that a {kind} law resolves over {lo:g} to {hi:g} 1/s ({why}): "
             f"its parameters cannot be determined from them; returning the Newtonian law eta = {eta:.6g} Pa·s")
     log.warning("viscosity fit: %s", note)

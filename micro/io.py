@@ -42,13 +42,18 @@ from .errors import DataError, MissingFileError, RunError, WriteError
 
 __all__ = ["WriteError", "atomic_path", "clear_stale_temporaries", "write_bytes", "write_json", "read_commented_csv",
            "decode_utf8", "h5_writer",
-           "write_h5_record", "read_h5_record", "content_digest", "check_digest", "prepare_folder", "remove_empty_folders", "sendable",
+           "write_h5_record", "read_h5_record", "content_digest", "check_digest", "prepare_folder", "remove_empty_folders",
            "DIGEST_ATTR", "STALE_AGE_S"]
 
 log = logging.getLogger(__name__)
 
 #: The attribute that holds an HDF5 record's content digest (hex SHA-256).
 DIGEST_ATTR = "content_sha256"
+
+#: What the digest hashes first: the scheme's name and version. A change to how the
+#: content is turned into bytes (``_value_bytes``) must change it, so that files signed
+#: the old way are told apart from changed files.
+_DIGEST_SCHEME = b"cfpeek content digest, scheme 1\0"
 
 #: A temporary file left untouched this long (s) is stale whoever made it.
 STALE_AGE_S = 3600.0
@@ -112,7 +117,9 @@ def _alive(pid: int) -> bool:
 def clear_stale_temporaries(path, suffix: str | None = None) -> list[Path]:
     """Remove the temporary files that earlier writers of ``path`` left behind: those of
     a process of this host that no longer exists, and any untouched for
-    :data:`STALE_AGE_S` seconds. Returns what was removed."""
+    :data:`STALE_AGE_S` seconds. A name of the older form ``.<stem>.XXXXXXXX<suffix>``
+    (mkstemp's, before the pid was in it) could be a user's own file: it is removed only
+    if it is empty and that old. Returns what was removed."""
     path = Path(path)
     suffix = path.suffix if suffix is None else suffix
     ours, legacy = _temp_patterns(path.stem, suffix)
@@ -133,7 +140,9 @@ def clear_stale_temporaries(path, suffix: str | None = None) -> list[Path]:
         if not stat.S_ISREG(st.st_mode):
             continue
         stale = now - st.st_mtime > STALE_AGE_S
-        if not stale and m is not None and m["host"] == _HOST:
+        if m is None:  # an older cfpeek's mkstemp name: only its empty files (a name like
+            stale = stale and st.st_size == 0  # .report.previous.md may be a user's own)
+        elif not stale and m["host"] == _HOST:
             stale = not _alive(int(m["pid"]))
         if stale:
             try:
@@ -282,7 +291,7 @@ def content_digest(h) -> str:
     type, shape and values, every attribute (but :data:`DIGEST_ATTR` itself)."""
     import h5py
 
-    sha = hashlib.sha256()
+    sha = hashlib.sha256(_DIGEST_SCHEME)
 
     def attrs(obj, name):
         for k in sorted(obj.attrs):
@@ -436,15 +445,3 @@ def remove_empty_folders(folders) -> None:
             Path(f).rmdir()
         except OSError:
             break  # not empty (or gone): nor are the folders above it
-
-
-def sendable(e: BaseException) -> BaseException:
-    """``e`` if it survives pickling (so one MPI rank can send it to the others), else
-    a RuntimeError with its type and message."""
-    import pickle
-
-    try:
-        pickle.loads(pickle.dumps(e))
-        return e
-    except Exception:  # noqa: BLE001
-        return RuntimeError(f"{type(e).__name__}: {e}")

@@ -171,7 +171,9 @@ class _SizeCallback:
         import threading
 
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._on_sigint)
+            current = signal.getsignal(signal.SIGINT)
+            if current not in (signal.SIG_IGN, None):  # an ignored Ctrl-C stays ignored
+                self._previous = signal.signal(signal.SIGINT, self._on_sigint)
         return self
 
     def __exit__(self, *exc):
@@ -185,6 +187,9 @@ class _SizeCallback:
                     previous(*self._sigint)
                 elif previous == signal.SIG_DFL:
                     signal.raise_signal(signal.SIGINT)
+                # a handler that did not raise: the mesh made after the interrupt (every
+                # size h_max from then on) must not be used all the same
+                raise KeyboardInterrupt("interrupted while gmsh was meshing")
         return False
 
     def raise_pending(self) -> None:

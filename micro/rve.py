@@ -402,8 +402,8 @@ class RVEResult:
         if np.any(pm < 0):
             return f"P_min is negative at {_where(pm, pm < 0, g)}"
         if self.setup.get("loading") == "platens":
-            if not (math.isfinite(self.dP_req) and self.dP_req > 0):
-                return f"dP_req is {self.dP_req!r}, not a positive pressure"
+            if not (math.isfinite(self.dP_req) and self.dP_req >= 0):  # 0 with F_s = 0
+                return f"dP_req is {self.dP_req!r}, not a pressure ≥ 0"
             bad = np.asarray(self.banded) != (pm <= self.dP_req)
             if bad.any():
                 return f"banded is not P_min <= dP_req at {_where(self.banded, bad, g)}"
@@ -846,7 +846,7 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
     """
     from pathlib import Path
 
-    from .io import sendable
+    from .collective import on_rank0, sendable
     from .mesh import mesh_arrays
     from .rates import merge_rates, missing_rates, select_rates
 
@@ -881,9 +881,9 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
     # what the cache holds, read once (by rank 0) for every seed; an entry that fails its
     # checks (digest, identities, finite values) or was made by other inputs or other
     # code is computed again, never used
-    old = {}
-    if out_dir is not None and comm.rank == 0:
-        for seed in seeds:
+    def read_cache():  # on rank 0; a failure of its own (an unreadable folder) is raised on every rank
+        old = {}
+        for seed in seeds if out_dir is not None else ():
             path = out_dir / arrangement_file(seed)
             if path.is_file():
                 try:
@@ -897,7 +897,9 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
                 else:
                     log.info("arrangement %s: cache file %s was made by other inputs or another version of the "
                              "code; computing it again", seed, path)
-    old = comm.bcast(old, root=0)
+        return old
+
+    old = on_rank0(comm, read_cache, share=True)
     todo = {seed: missing_rates(old.get(seed), rates) for seed in seeds}
     compute = [seed for seed in seeds if todo[seed].size]
     # the groups take the packings to compute in turn; when the last round is partial,
@@ -918,15 +920,24 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
     try:
         # 1. meshes made ahead for other groups' last round (sent at once: the receiver
         # takes them after meshing its own first packing)
+        stop = None
         for seed, g in ahead.items():
             if g == colour and sub.rank == 0:
-                try:
-                    arr = mesh_arrays(setups[seed].cell, spec)
-                except BaseException as e:  # delivered, and raised where the packing is solved
-                    arr = e
-                comm.send(arr, dest=root_of(solver_of[seed]), tag=_MESH_TAG)
-                if not isinstance(arr, Exception) and isinstance(arr, BaseException):
-                    raise arr  # interrupted: this rank stops too (decided on every rank below)
+                if stop is None:
+                    try:
+                        arr = mesh_arrays(setups[seed].cell, spec)
+                    except BaseException as e:  # delivered, and raised where the packing is solved
+                        arr = e
+                    if not isinstance(arr, Exception) and isinstance(arr, BaseException):
+                        stop = arr  # interrupted: the group stops too, below
+                else:
+                    arr = stop  # after an interrupt: every solver waiting for a mesh is told
+                comm.send(sendable(arr) if isinstance(arr, BaseException) else arr, dest=root_of(solver_of[seed]),
+                          tag=_MESH_TAG)
+        # every rank of the group, whose other ranks wait for their root in the jobs below
+        stop = sub.bcast(None if stop is None else sendable(stop), root=0)
+        if stop is not None:
+            raise stop
         received = {}
         jobs = [seed for seed in compute if solver_of[seed] == colour]
         for n, seed in enumerate(jobs):

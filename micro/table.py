@@ -42,8 +42,10 @@ R_F_YIELD = 0.9
 R_F_MAX = 1.05
 
 #: Relative slack of the table's identities (η = τ/γ̇, R_f = τ_fric/τ) and bounds: a
-#: table written by hand with six digits still passes; a changed array does not.
-_RTOL = 1e-6
+#: table written by hand, every number rounded to six significant digits, still passes
+#: (its identities then hold to ≈ 1e-5: three rounded numbers in each); an array that
+#: was changed (scaled, replaced) does not.
+_RTOL = 1e-4
 
 
 class TableError(InputError):

@@ -247,7 +247,9 @@ class TwoFibreResult:
                   ("F_y_FF", np.asarray(self.F_y_FF) < 0, "is negative (a contact force pushes)"),
                   ("in_contact", np.asarray(self.in_contact) != (np.asarray(self.F_y_FM) <= st.F_N),
                    "is not F_y_FM <= F_N"),
-                  ("separation_rate", np.asarray(self.separation_rate) < 0, "is negative (fibre 2 leaves fibre 1)"))
+                  # (a secant or linear solve's answer: negative beyond round-off of v_s)
+                  ("separation_rate", np.asarray(self.separation_rate) < -1e-9 * np.abs(np.asarray(self.v_s)),
+                   "is negative (fibre 2 leaves fibre 1)"))
         if st.friction == "coulomb":
             checks += (("F_x_FF", off(self.F_x_FF, st.mu_f * np.asarray(self.F_y_FF)), "is not mu_f F_y_FF"),)
         for k, bad, what in checks:

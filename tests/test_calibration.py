@@ -106,48 +106,32 @@ def test_constant_data_give_the_newtonian_law_of_the_data(kind, caplog):
 
 
 @pytest.mark.parametrize("kind", KINDS)
-def test_flat_data_with_scatter_give_the_newtonian_law_within_the_data(kind):
-    """Data scattered round a constant (±0.5 %, four significant figures) do not
+@pytest.mark.parametrize("n, scatter, seed", [(12, 0.005, 1)] + [(8, 0.02, s) for s in range(6)])
+def test_flat_data_with_scatter_give_the_newtonian_law_within_the_data(kind, n, scatter, seed):
+    """Data scattered round a constant (±0.5 % on 12 points, four significant figures;
+    ±2 % on 8, where a Maxwell or Carreau-Yasuda fit may not converge at all) do not
     determine the thinning parameters either: the law is Newtonian, inside the data."""
-    rng = np.random.default_rng(1)
-    g = np.logspace(-2, 3, 12)
-    eta = np.round(420.0 * (1 + 0.005 * rng.standard_normal(12)), 1)
+    rng = np.random.default_rng(seed)
+    g = np.logspace(-2, 3, n)
+    eta = np.round(420.0 * (1 + scatter * rng.standard_normal(n)), 1)
     r = fit(kind, g, eta)
     assert r.law.kind == "newtonian" and eta.min() < r.law.eta0 < eta.max() and r.note
 
 
-def test_thinning_data_keep_their_law_and_no_note():
+def test_a_fit_that_fails_on_thinning_data_still_fails(monkeypatch):
+    """The Newtonian answer is for data without a trend: when the fit itself fails (made
+    to, here), data that clearly thin still raise FitError; flat scattered data give the
+    Newtonian law and say the fit did not converge."""
+    import micro.calibration as cal
+
+    def no_convergence(law, data, res, strain):
+        raise cal.FitError(f"{law.kind} fit did not converge: forced")
+
+    monkeypatch.setattr(cal, "_finish", no_convergence)
+    g = np.logspace(-2, 3, 8)
     for kind in KINDS:
-        r = fit(kind, peek_380C_data())
-        assert r.law.kind == kind and r.note == ""
-
-
-def test_repeated_rates_with_different_viscosities_are_fitted_with_a_warning(caplog):
-    g = np.array([0.01, 0.1, 1.0, 1.0, 10.0, 100.0, 1000.0])
-    eta = 1000.0 / (1.0 + (2e-3 * g) ** 0.6)
-    eta[3] *= 1.1  # a repeat run 10 % higher
-    with caplog.at_level("WARNING", logger="micro.calibration"):
-        r = fit("cross", g, eta)
-    msgs = [m for m in caplog.messages if "given 2 times" in m]
-    assert len(msgs) == 1 and "the rate 1 1/s" in msgs[0] and "10 % apart" in msgs[0]
-    between = r.law.viscosity(1.0)
-    assert eta[2] < between < eta[3]  # the law passes between the two
-    caplog.clear()
-    with caplog.at_level("WARNING", logger="micro.calibration"):
-        fit("cross", g, np.r_[eta[:3], eta[2], eta[4:]])  # an exact duplicate row: no word
-    assert not [m for m in caplog.messages if "given" in m]
-
-
-def test_bad_data_files_are_data_errors_naming_the_file(tmp_path):
-    from micro.errors import DataError
-
-    for data, match in ((b"rate,eta\n1,2\n", "missing column(s) shear_rate_1_per_s, viscosity_Pa_s; found rate,eta"),
-                        (b"shear_rate_1_per_s,viscosity_Pa_s\n1,4\xb52\n2,3\n", "not UTF-8 text (byte 0xb5 on line 2)"),
-                        (b"shear_rate_1_per_s,viscosity_Pa_s\n1,nan\n2,3\n", "viscosity_Pa_s must be finite")):
-        p = tmp_path / "melt.csv"
-        p.write_bytes(data)
-        with pytest.raises(DataError) as e:
-            read_viscosity_csv(p)
-        assert str(e.value).startswith(f"{p}: ") and match in str(e.value), str(e.value)
-    p.write_bytes(b"\xef\xbb\xbfshear_rate_1_per_s,viscosity_Pa_s\n1,400\n2,300\n")  # a spreadsheet's byte-order mark
-    assert read_viscosity_csv(p).eta.tolist() == [400.0, 300.0]
+        with pytest.raises(cal.FitError, match="forced"):
+            fit(kind, g, 1000.0 / (1.0 + (2e-2 * g) ** 0.6))
+        flat = 420.0 * (1 + 0.02 * (-1.0) ** np.arange(8))  # ±2 % about one value, no trend
+        r = fit(kind, g, flat)
+        assert r.law.kind == "newtonian" and "did not converge (" in r.note

@@ -263,6 +263,28 @@ def test_ctrl_c_in_the_size_callback_stops_the_meshing(monkeypatch, how):
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handler is restored
 
 
+def test_ctrl_c_while_meshing_under_other_sigint_handlers(monkeypatch):
+    """A handler of the caller's that does not raise still stops the meshing (the mesh
+    made after the interrupt is coarse: it must not be used); an ignored SIGINT (a
+    background job) stays ignored and the mesh is made whole."""
+    from micro.geometry import two_fibre_cell
+    from micro.mesh import MeshSpec, mesh_cell
+
+    seen = []
+    old = signal.signal(signal.SIGINT, lambda *a: seen.append(a[0]))
+    try:
+        _interrupting_size(monkeypatch, 30, _sigint)
+        with pytest.raises(KeyboardInterrupt):
+            mesh_cell(two_fibre_cell(), MeshSpec(h_max=0.2, h_min=0.02))
+        assert seen == [signal.SIGINT]  # the caller's handler was called too
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        calls = _interrupting_size(monkeypatch, 30, _sigint)
+        cm = mesh_cell(two_fibre_cell(), MeshSpec(h_max=0.2, h_min=0.02))
+        assert calls["after"] is not None and cm.mesh.topology.index_map(2).size_global > 100
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def test_an_error_in_the_size_callback_is_raised_not_ignored(monkeypatch):
     from micro.geometry import GeometryError, two_fibre_cell
     from micro.mesh import MeshSpec, mesh_arrays, mesh_cell
@@ -353,16 +375,17 @@ def test_stale_temporary_files_of_a_target_are_cleared_by_its_next_write(tmp_pat
              "other_host_recent": f".table.tmp-elsewhere-{_dead_pid()}-ghi789.h5",
              "other_host_old": ".table.tmp-elsewhere-1-jkl012.h5",
              "legacy_old": ".table.a1b2c3d4.h5", "legacy_recent": ".table.e5f6g7h8.h5",
+             "users_own_old": ".table.original.h5",  # the older pattern's shape, but not empty
              "another_target": f".window.tmp-{_HOST}-{_dead_pid()}-mno345.h5"}
     for k, n in names.items():
-        (tmp_path / n).write_bytes(b"")
+        (tmp_path / n).write_bytes(b"a user's data" if k.startswith("users") else b"")
         if k.endswith("_old"):
             os.utime(tmp_path / n, (old, old))
     with atomic_path(t) as tmp:
         tmp.write_bytes(b"x")
     left = {p.name for p in tmp_path.iterdir()}
     assert left == {"table.h5", names["live"], names["other_host_recent"], names["legacy_recent"],
-                    names["another_target"]}
+                    names["users_own_old"], names["another_target"]}
 
 
 def test_a_killed_writer_leaves_a_temporary_file_that_the_next_write_removes(tmp_path):
@@ -376,3 +399,37 @@ def test_a_killed_writer_leaves_a_temporary_file_that_the_next_write_removes(tmp
 
     write_json(tmp_path / "r.json", {"a": 1})
     assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
+
+
+_AHEAD_INTERRUPTED = textwrap.dedent("""
+    import sys
+    import numpy as np
+    from micro._dolfinx import MPI
+    import micro.mesh
+    from micro.rve import run_arrangements
+    rank = MPI.COMM_WORLD.rank
+    if rank == 2:  # the root of group 1, which meshes the third packing ahead for group 0
+        def interrupted(*a, **k):
+            raise KeyboardInterrupt
+        micro.mesh.mesh_arrays = interrupted
+    said = __import__("pathlib").Path(sys.argv[1]) / f"rank{rank}.txt"
+    try:
+        run_arrangements([0, 1, 2], mesh="coarse", rates=[1.0], group_size=2, show_progress=False)
+        said.write_text("no interrupt")
+    except KeyboardInterrupt:
+        said.write_text("KeyboardInterrupt")
+""")
+
+
+@pytest.mark.mpi
+def test_an_interrupt_while_meshing_ahead_stops_every_rank_of_every_group(tmp_path, mpiexec):
+    """Four ranks in two groups of two; the root of the second group is interrupted while
+    it meshes the first group's last packing ahead. It used to raise at once, while the
+    other rank of its group waited for it in a broadcast (a deadlock); now the whole
+    group stops with it, the first group is handed the interrupt with the mesh it
+    waited for, and every rank ends with KeyboardInterrupt."""
+    script = tmp_path / "job.py"
+    script.write_text(SMALL_CELL + _AHEAD_INTERRUPTED)
+    rc, out, err = _run([mpiexec, "-n", "4", sys.executable, str(script), str(tmp_path)], tmp_path, timeout=240)
+    assert rc == 0, (rc, out, err)
+    assert [(tmp_path / f"rank{r}.txt").read_text() for r in range(4)] == ["KeyboardInterrupt"] * 4

@@ -145,6 +145,18 @@ def test_f_s_zero_runs_to_a_report_with_every_figure(fs0_run):
     assert "![RVE](rve.png)" in report
 
 
+def test_f_s_zero_results_are_valid_and_cached(fs0_run, tmp_path):
+    """ΔP_req = F_s/(d_avg t) is 0 with F_s = 0: the run's own results load, and a
+    second run takes the sweep from the cache (it was refused and recomputed)."""
+    from macro.pipeline import run_scene
+    from micro.rve import RVEResult
+
+    assert RVEResult.load(fs0_run.out / "rve_seed0.h5").dP_req == 0.0
+    again = run_scene(fs0_run.scene, tmp_path / "again", cache_dir=fs0_run.out.parent / "cache", progress=False,
+                      report=False)
+    assert again.computed["rve"]["loaded"] == [0] and again.computed["rve"]["computed"] == []
+
+
 def test_effective_scene_of_a_run_reproduces_it(fs0_run):
     again = load_scene(fs0_run.out / "effective_scene.toml")
     assert again.data == fs0_run.scene.data
@@ -384,3 +396,14 @@ def test_report_reads_the_mesh_errors_without_bench(tmp_path):
                              + " / ".join(f"{100 * e:.2f} %" for e in err))
     assert paper.startswith("Mesh preset `paper` is the finest rung") and "bench/results" not in coarse + paper
     assert not (tmp_path / "bench").exists()
+
+
+def test_a_bound_of_the_paper_is_judged_as_a_bound(tmp_path):
+    """f_move ≤ 0.25 below 0.01 1/s: any value up to 0.25 is inside (0 included), above
+    it is outside with the deviation from the bound."""
+    from macro.report import PAPER, _judge
+
+    t = PAPER["f_move"][0.001]
+    assert _judge(t, 0.0, tmp_path)[-1] == "in band" and _judge(t, 0.25, tmp_path)[-1] == "in band"
+    cells = _judge(t, 0.3, tmp_path)
+    assert cells[-1].startswith("**outside**") and cells[2] == "+20 %"

@@ -339,7 +339,8 @@ def test_platens_and_two_fibre_cell_do_not_depend_on_the_origin():
         res.append(m.run([0.01, 1.0, 100.0], show_progress=False))
         m.close()
     np.testing.assert_allclose(res[1].eta_RVE, res[0].eta_RVE, rtol=1e-3)
-    np.testing.assert_array_equal(res[1].f_move, res[0].f_move)
+    # two meshes: a fibre right at its threshold may slide on one and not the other
+    assert np.all(np.abs(res[1].f_move - res[0].f_move) <= 1.0 / len(RVESetup(cell=cell).spring_fibres) + 1e-12)
     tf = two_fibre_cell(gap=0.05)
     F = []
     for c in (tf, moved(tf, 2.0, 1.5)):

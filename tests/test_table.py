@@ -164,3 +164,21 @@ def test_implausible_tables_are_refused_when_made(kw, match):
     base.update(kw)
     with pytest.raises(TableError, match=match):
         RheologyTable(**base)
+
+
+def test_a_table_rounded_to_six_digits_by_hand_is_accepted():
+    """Every number of a made table rounded to six significant digits, as a table typed
+    or exported by hand would be: the identities then hold to ≈ 1e-5 and the table is
+    accepted (a 1e-6 slack refused most such tables); a scaled η is still refused."""
+    rng = np.random.default_rng(4)
+    r6 = lambda a: np.array([float(f"{x:.6g}") for x in np.ravel(a)]).reshape(np.shape(a))  # noqa: E731
+    for _ in range(200):
+        g = np.sort(10 ** rng.uniform(-3, 3, 6))
+        tau = np.sort(10 ** rng.uniform(3, 6, 6))
+        R_f = rng.uniform(0.0, 1.0, 6)
+        t = RheologyTable(gamma_dot=r6(g), eta_runs=[r6(tau / g)], tau_runs=[r6(tau)], tau_fric_runs=[r6(tau * R_f)],
+                          R_f_runs=[r6(R_f)], f_move_runs=[r6(rng.uniform(0, 1, 6))], seeds=[0])
+        assert t.n_runs == 1
+    with pytest.raises(TableError, match="eta"):
+        RheologyTable(gamma_dot=g, eta_runs=[10 * tau / g], tau_runs=[tau], tau_fric_runs=[tau * R_f], R_f_runs=[R_f],
+                      f_move_runs=[rng.uniform(0, 1, 6)], seeds=[0])
