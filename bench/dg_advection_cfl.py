@@ -14,7 +14,7 @@ import time
 import numpy as np
 from _common import finish, machine, peak_rss_mb
 
-from micro._dolfinx import MPI, versions
+from micro.fe import MPI, versions
 
 import ufl  # noqa: E402
 from dolfinx import fem  # noqa: E402

@@ -14,7 +14,7 @@ import time
 import numpy as np
 from _common import finish, machine, peak_rss_mb
 
-from micro._dolfinx import MPI, versions
+from micro.fe import MPI, versions
 from micro.calibration import peek_380C
 from micro.melt_report import check_law
 from micro.verification import poiseuille_fe

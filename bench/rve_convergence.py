@@ -64,7 +64,7 @@ if args.package_data_only:
     print(f"wrote {write_package_data(json.loads((RESULTS / 'rve_convergence.json').read_text()), args.package_data)}")
     sys.exit(0)
 
-from micro._dolfinx import MPI, versions  # noqa: E402
+from micro.fe import MPI, versions  # noqa: E402
 from micro.rve import MESH_PRESETS, RVEModel, RVESetup  # noqa: E402
 
 comm = MPI.COMM_WORLD

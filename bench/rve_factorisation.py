@@ -18,7 +18,7 @@ import time
 import numpy as np
 from _common import finish, machine, peak_rss_mb
 
-from micro._dolfinx import MPI, PETSc, versions
+from micro.fe import MPI, PETSc, versions
 from micro.fibre_flow import FibreFlowSolver
 from micro.melt import Newtonian
 from micro.mesh import MeshSpec, mesh_cell

@@ -22,9 +22,9 @@ import time
 import numpy as np
 from _common import RESULTS, finish, machine, peak_rss_mb
 
-from micro._dolfinx import MPI, versions
+from micro.fe import MPI, versions
 from micro.rve import DEFAULT_RATES, RVEModel, RVESetup, run_arrangements
-from micro.stokes import make_ksp
+from micro.fe import direct_solver
 from micro.table import RheologyTable
 
 p = argparse.ArgumentParser()
@@ -59,7 +59,7 @@ s = m._solver
 basis_timings = dict(s.basis_timings)
 t0 = time.perf_counter()
 s._factorise(s.forms.J)
-ksp = make_ksp(comm, "floor_")
+ksp = direct_solver(comm, "floor_")
 ksp.setOperators(s._Ar)
 ksp.setUp()
 t_floor = time.perf_counter() - t0

@@ -25,7 +25,7 @@ import time
 import numpy as np
 from _common import finish, machine, peak_rss_mb
 
-from micro._dolfinx import MPI, versions
+from micro.fe import MPI, versions
 from micro.mesh import MeshSpec
 from micro.two_fibre import DEFAULT_RATES, TwoFibreModel, TwoFibreSetup
 

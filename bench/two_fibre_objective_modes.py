@@ -34,7 +34,7 @@ import time
 
 from _common import finish, machine, peak_rss_mb
 
-from micro._dolfinx import MPI, PETSc, versions
+from micro.fe import MPI, PETSc, versions
 from micro.two_fibre import TwoFibreModel, TwoFibreSetup
 
 import ufl  # noqa: E402

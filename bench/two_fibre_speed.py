@@ -13,7 +13,7 @@ import time
 
 from _common import finish, machine, peak_rss_mb
 
-from micro._dolfinx import MPI, versions
+from micro.fe import MPI, versions
 from micro.two_fibre import DEFAULT_MESH, DEFAULT_RATES, TwoFibreModel, TwoFibreSetup
 
 comm = MPI.COMM_WORLD

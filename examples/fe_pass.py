@@ -46,7 +46,7 @@ hist = fe_squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=step
                             mesh_size=mesh, m=args.m, out_dir=out / "fields")
 thin = squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=steps, gap_rate=rp.gap_rate)
 
-from micro._dolfinx import MPI  # noqa: E402  (already imported by the FE model)
+from micro.fe import MPI  # noqa: E402  (already imported by the FE model)
 
 if MPI.COMM_WORLD.rank == 0:
     hist.save(out / "fe_pass.h5")

@@ -1,20 +1,18 @@
-"""Small helpers shared by the macro modules: input checks and a bisection in log space."""
+"""Small helpers shared by the macro modules: the input check with macro's error class
+(:func:`micro.checks.positive` raising LawError) and a bisection in log space."""
 
 from __future__ import annotations
 
 import math
+from functools import partial
+
+from micro.checks import positive as _positive
 
 from .laws import LawError
 
 __all__ = ["positive", "log_bisect"]
 
-
-def positive(name: str, v, unit: str = "") -> float:
-    """``v`` as a float if it is positive and finite, else a LawError naming it."""
-    v = float(v)
-    if not (math.isfinite(v) and v > 0):
-        raise LawError(f"{name} must be positive and finite, got {v!r}" + (f" {unit}" if unit else ""))
-    return v
+positive = partial(_positive, error=LawError)  # ``positive(name, v, unit="")``: finite and > 0
 
 
 def log_bisect(pred, lo: float, hi: float, rtol: float) -> tuple[float, float]:

@@ -205,7 +205,7 @@ def check_files(scene) -> list[str]:
 
 
 def _rank() -> int:
-    mod = sys.modules.get("micro._dolfinx")
+    mod = sys.modules.get("micro.fe")
     return mod.MPI.COMM_WORLD.rank if mod is not None else 0
 
 
@@ -214,7 +214,7 @@ def main(argv=None) -> int:
     _logging(args)
     from micro.errors import InputError
 
-    from .scene import SceneError, builtin_path, builtin_scenes, load_scene
+    from .scene import SceneError, builtin_path, builtin_scenes
 
     try:
         if args.command == "scenes":

@@ -64,15 +64,17 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 import shutil
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
+from micro.checks import positive
 from micro.errors import RunError
+from micro.nonlinear import ConvergenceError, NewtonOps, newton
 
 from .laws import LawError, ShearLaw
 
@@ -85,20 +87,14 @@ _AXIS, _MID, _FREE, _WALL = 1, 2, 3, 4  # facet tags of the quarter domain
 _QDEG = 4  # quadrature degree of the non-linear viscous terms
 
 
-class FEConvergenceError(RunError):
-    """A finite-element solve that did not converge; the message names the case."""
+class FEConvergenceError(ConvergenceError):
+    """A finite-element solve that did not converge; the message names the case (the
+    library's one :class:`~micro.nonlinear.ConvergenceError`, from the FE squeeze)."""
 
 
 # ------------------------------------------------------------------------------------
 # input checks
-def _pos(name: str, v, *, allow_zero: bool = False) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise LawError(f"{name} must be a number, got {v!r}") from None
-    if not math.isfinite(f) or (f < 0 if allow_zero else f <= 0):
-        raise LawError(f"{name} must be {'≥ 0' if allow_zero else 'positive'} and finite, got {v!r}")
-    return f
+_pos = partial(positive, error=LawError)  # a number, finite and > 0 (or ≥ 0)
 
 
 def _check_refinement(r) -> int:
@@ -214,7 +210,7 @@ class _QuarterProblem:
     """Taylor–Hood Stokes flow on one mesh of the quarter domain (scaled units)."""
 
     def __init__(self, comm, free: np.ndarray, htop: float, lc: float, ls: float):
-        from micro._dolfinx import dolfinx  # noqa: F401  (the guarded import, before basix and dolfinx)
+        from micro.fe import dolfinx  # noqa: F401  (the guarded import, before basix and dolfinx)
 
         import basix.ufl
         import ufl
@@ -271,14 +267,10 @@ class _QuarterProblem:
         self.A = fem_petsc.create_matrix(self.J)
         self.b = fem_petsc.create_vector(self.W)
         self.dx = self.b.duplicate()
-        from micro._dolfinx import PETSc
+        from micro.fe import PETSc, direct_solver
 
         self.PETSc = PETSc
-        self.ksp = PETSc.KSP().create(comm)
-        self.ksp.setType("preonly")
-        pc = self.ksp.getPC()
-        pc.setType("lu")
-        pc.setFactorSolverType("mumps")
+        self.ksp = direct_solver(comm, "fesqueeze_")  # MUMPS LU; a user's -fesqueeze_* options win
         self.n_cells_local = msh.topology.index_map(2).size_local
         self.n_q_owned = self.Qs.dofmap.index_map.size_local * self.Qs.dofmap.index_map_bs
         self.num_cells = msh.topology.index_map(2).size_global
@@ -368,7 +360,7 @@ class _QuarterProblem:
         """Scaled velocity at the scaled points ``pts`` (n, 2), and the distance of each
         point from the mesh (0 inside). Each rank evaluates at its closest owned cell;
         the nearest rank's value is kept (ties: the lowest rank)."""
-        from micro._dolfinx import dolfinx
+        from micro.fe import dolfinx
 
         geo = dolfinx.geometry
         msh = self.mesh
@@ -415,13 +407,13 @@ class _QuarterProblem:
 
 
 def _mpi_max():
-    from micro._dolfinx import MPI
+    from micro.fe import MPI
 
     return MPI.MAX
 
 
 def _mpi_min():
-    from micro._dolfinx import MPI
+    from micro.fe import MPI
 
     return MPI.MIN
 
@@ -430,8 +422,8 @@ def _mesh_quarter(comm, free: np.ndarray, htop: float, lc: float, ls: float):
     """gmsh (rank 0) triangulation of the quarter polygon, element size ``lc``
     (scaled) graded to ``ls`` at the free-surface points (a mesh node at each),
     distributed over ``comm``; returns (mesh, facet tags, triangles)."""
-    from micro._dolfinx import dolfinx
-    from micro._gmsh import gmsh_model
+    from micro.fe import dolfinx
+    from micro.gmsh_session import gmsh_model
 
     n_tri, err = 0, None
     if comm.rank == 0:
@@ -506,8 +498,9 @@ class _Solve:
 
 
 def _newton(prob: _QuarterProblem, law, rate_scale, eta_ref, floor_hat, *, rtol, max_iter, case, start_newtonian):
-    """Newton with a backtracking line search; returns iterations. Raises
-    FEConvergenceError."""
+    """Newton with a backtracking line search and secant (Picard) steps where it stalls
+    (:func:`micro.nonlinear.newton`), from the Newtonian predictor or from the current
+    state; returns the iterations. Raises FEConvergenceError."""
     if start_newtonian:  # predictor: η = η_ref everywhere
         prob.w.x.array[:] = 0.0
         prob.apply_bcs()
@@ -524,70 +517,20 @@ def _newton(prob: _QuarterProblem, law, rate_scale, eta_ref, floor_hat, *, rtol,
     r = prob.residual()
     if not math.isfinite(r):
         raise FEConvergenceError(f"{case}: non-finite residual at the start of Newton")
-    picard_left = 0  # secant (Picard) steps still to take after Newton stalled
-    picard_budget = 3 * max_iter  # Picard steps allowed in all, beside max_iter Newton steps
-    crawl = []  # the residuals of the Newton steps since the last Picard steps
-    k = newton_its = 0
-    while True:
-        if r <= rtol * scale:
-            return k
-        if newton_its >= max_iter and picard_left == 0:
-            break
-        k += 1
-        picard = picard_left > 0
-        if not picard:
-            newton_its += 1
-        if picard:  # the secant viscosity alone: a descent direction for any monotone law
-            prob.c.x.array[:] = 0.0
-            prob.residual()
-        prob.factorise()
-        prob.direction(case)
-        snap = prob.w.x.petsc_vec.copy()
-        alpha = 1.0
-        for _ in range(16):
-            prob.update(alpha)
-            prob.set_material(law, rate_scale, eta_ref, floor_hat)
-            r_new = prob.residual()
-            if math.isfinite(r_new) and r_new <= (1 - 1e-4 * alpha) * r:
-                break
-            snap.copy(prob.w.x.petsc_vec)
-            prob.w.x.scatter_forward()
-            alpha *= 0.5
-        else:
-            snap.destroy()
-            prob.set_material(law, rate_scale, eta_ref, floor_hat)
-            prob.residual()
-            if not picard and picard_budget > 0:
-                # Newton's tangent is inconsistent where the law has a kink (a table law's
-                # points, the end of its yield branch): take secant steps until the residual
-                # has fallen tenfold, then return to Newton
-                log.debug("%s: Newton stalled at %.3e; Picard steps", case, r / scale)
-                picard_left, r_stall, crawl = min(20, picard_budget), r, []
-                continue
-            raise FEConvergenceError(f"{case}: Newton line search found no decrease at iteration {k}, "
-                                     f"residual {r / scale:.3e} (relative)")
-        snap.destroy()
-        r = r_new
-        if not picard:
-            # an inconsistent tangent may also just crawl, every step accepted and each a
-            # few per cent: five Newton steps that together have not halved the residual
-            # count as a stall (a healthy Newton, damped or not, does far better)
-            crawl.append(r)
-            if len(crawl) >= 6 and crawl[-1] > 0.5 * crawl[-6] and picard_budget > 0:
-                log.debug("%s: Newton crawling at %.3e; Picard steps", case, r / scale)
-                picard_left, r_stall, crawl = min(20, picard_budget), r, []
-                continue
-        if picard:
-            picard_left -= 1
-            picard_budget -= 1
-            if r <= 0.1 * r_stall:
-                picard_left = 0
-            elif picard_left == 0:
-                picard_budget = 0  # Picard did not get far enough either: the next stall is final
-        log.debug("%s: %s %d |R|/|R0| = %.3e step %.3g", case, "Picard" if picard else "Newton", k, r / scale, alpha)
-    raise FEConvergenceError(f"{case}: Newton did not converge in {newton_its} Newton (+ {k - newton_its} Picard) "
-                             f"iterations, residual "
-                             f"{r / scale:.3e} (relative)")
+
+    def material_and_residual():
+        prob.set_material(law, rate_scale, eta_ref, floor_hat)
+        return prob.residual()
+
+    def secant():  # the secant viscosity alone: a descent direction for any monotone law
+        prob.c.x.array[:] = 0.0
+        prob.residual()
+
+    ops = NewtonOps(prob.factorise, lambda: prob.direction(case), prob.update, material_and_residual,
+                    prob.w.x.petsc_vec, prob.w.x.scatter_forward, secant=secant)
+    k, _ = newton(ops, r, scale, rtol=rtol, max_iter=max_iter, case=case, halvings=16, picard=True,
+                  error=FEConvergenceError, logger=log)
+    return k
 
 
 def _solve(prob: _QuarterProblem, law_exact, law_solve, m, *, V, L, W_ref, h, rtol, max_iter, case,
@@ -813,7 +756,7 @@ def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact, series: list | N
     HDF5 root has the step's ``time_s`` and ``step``), then the time series of the
     steps saved so far, ``series`` with this one (:data:`SERIES_NAME`). Returns the
     series (its entries are rank 0's; the other ranks get an empty list)."""
-    from micro._dolfinx import MPI, dolfinx
+    from micro.fe import MPI, dolfinx
 
     import ufl
     from dolfinx import fem
@@ -912,7 +855,7 @@ def _write_fields(out_dir, index, t, sol: _Solve, L, law_exact, series: list | N
 # ------------------------------------------------------------------------------------
 # public drivers
 def _comm(comm):
-    from micro._dolfinx import MPI
+    from micro.fe import MPI
 
     return comm or MPI.COMM_WORLD
 
@@ -984,7 +927,7 @@ def fe_squeeze(law: ShearLaw, h: float, W: float, V: float, *, mesh_size: float 
 
 def _pressure_at(prob: _QuarterProblem, pts: np.ndarray) -> np.ndarray:
     """Scaled pressure at scaled points, gathered (nearest owned cell, lowest rank)."""
-    from micro._dolfinx import dolfinx
+    from micro.fe import dolfinx
 
     geo = dolfinx.geometry
     msh = prob.mesh
@@ -1133,11 +1076,11 @@ def _check_thinning(mt):
 
 
 def _check_history_args(t_end, n_steps, mesh_size, save_every):
-    from micro.resources import check_count
+    from micro.checks import whole_number
 
     t_end = _pos("t_end", t_end)
-    n_steps = check_count("n_steps", n_steps, error=LawError)
-    check_count("save_every", save_every, error=LawError)
+    n_steps = whole_number("n_steps", n_steps, error=LawError)
+    whole_number("save_every", save_every, error=LawError)
     return t_end, n_steps, _check_mesh_size(mesh_size)
 
 

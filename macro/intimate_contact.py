@@ -177,9 +177,10 @@ CONTACT_STEP_BYTES = 8 + STEP_BYTES + 5 * 8
 
 
 def _contact_steps(n_steps) -> int:
-    from micro.resources import check_count, check_memory
+    from micro.checks import whole_number
+    from micro.resources import check_memory
 
-    n = check_count("n_steps", n_steps, error=LawError)
+    n = whole_number("n_steps", n_steps, error=LawError)
     check_memory(f"n_steps = {n} output steps (the intimate-contact history, {CONTACT_STEP_BYTES} bytes a step)",
                  (n + 1) * CONTACT_STEP_BYTES, error=LawError)
     return n

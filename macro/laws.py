@@ -25,9 +25,11 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
+from micro.checks import positive, rates_array
 from micro.errors import InputError
 
 __all__ = ["ShearLaw", "Newtonian", "PowerLaw", "Bingham", "HerschelBulkley", "Cross", "TableLaw", "LawError",
@@ -40,18 +42,11 @@ class LawError(InputError):
 
 
 def _rates(gd, name="shear rate") -> np.ndarray:
-    gd = np.asarray(gd, dtype=float)
-    if not np.all(np.isfinite(gd)):
-        raise LawError(f"{name} must be finite")
-    if np.any(gd < 0):
-        raise LawError(f"{name} must be ≥ 0, got {gd[gd < 0].ravel()[0]!r} 1/s")
-    return gd
+    """Rates a law is evaluated at (1/s): finite and ≥ 0, any shape."""
+    return rates_array(gd, name, allow_zero=True, allow_empty=True, error=LawError)
 
 
-def _positive(name, v, allow_zero=False):
-    if not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and (v >= 0 if allow_zero else v > 0)):
-        raise LawError(f"{name} must be {'≥ 0' if allow_zero else 'positive'} and finite, got {v!r}")
-    return float(v)
+_positive = partial(positive, error=LawError)  # a law's parameter: finite and > 0 (or ≥ 0)
 
 
 class ShearLaw(ABC):

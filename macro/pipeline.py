@@ -169,7 +169,6 @@ def _two_fibre(scene: Scene, law, cache: Path, comm, progress: bool) -> tuple[di
     base = TwoFibreSetup(polymer=c["polymer"], F_N=c["F_N"], mu_f=c["mu_f"], d_cl=c["d_cl"])
     out, info = {}, {}
     models = {}
-    rank0 = comm is None or comm.rank == 0
     try:
         for variant in c["variants"]:
             friction = "spring" if variant == "spring" else "coulomb"
@@ -486,7 +485,7 @@ def _run_scene(scene, out_dir, *, cache_dir, comm, progress: bool, report: bool,
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     micro_fe = scene.has("rve") or scene.has("fe") or (scene.has("two_fibre") and scene["two_fibre"]["polymer"])
     if micro_fe and comm is None:
-        from micro._dolfinx import MPI
+        from micro.fe import MPI
 
         comm = MPI.COMM_WORLD
     preflight(scene, comm)  # sizes that cannot fit: refused before any computing

@@ -159,7 +159,8 @@ def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
     (LawError, with the GB it needs) before anything is computed. ``progress``: a bar
     over the points, and one over the speeds of the pressure search
     (:mod:`micro.progress`)."""
-    from micro.resources import check_count, check_memory
+    from micro.checks import whole_number
+    from micro.resources import check_memory
 
     t0 = time.perf_counter()
     speeds = np.asarray(speeds, dtype=float)
@@ -170,7 +171,7 @@ def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
     if find_required and surface is None:
         raise LawError("the pressure needed for full intimate contact needs a surface (RectangularSurface or "
                        "CantorSurface)")
-    n_steps = check_count("n_steps", n_steps, error=LawError)
+    n_steps = whole_number("n_steps", n_steps, error=LawError)
     shape = (pressures.size, speeds.size)
     n_points = shape[0] * shape[1]
     check_memory(f"a process window of {shape[0]} pressures × {shape[1]} speeds = {n_points} points with "

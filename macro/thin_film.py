@@ -29,7 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from micro.resources import check_count, check_memory
+from micro.checks import positive_array, whole_number
+from micro.resources import check_memory
 
 from .laws import LawError, ShearLaw
 
@@ -46,11 +47,7 @@ def _gauss(n: int):
     return np.polynomial.legendre.leggauss(int(n))
 
 
-def _check_positive(name, v):
-    v = np.asarray(v, dtype=float)
-    if not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise LawError(f"{name} must be positive and finite, got {v.ravel()[np.argmax(~np.isfinite(v) | (v <= 0))]!r}")
-    return v
+_check_positive = functools.partial(positive_array, allow_empty=True, error=LawError)  # lengths (m), times (s): > 0
 
 
 # bytes per output step of a squeeze history: eight float arrays of the steps' length
@@ -62,7 +59,7 @@ STEP_BYTES = 8 * 8 + 1
 def _check_steps(n, what: str = "the thin-film squeeze history") -> int:
     """``n`` output steps as an int ≥ 1, refused (LawError) if not a whole number or if
     the history's arrays (:data:`STEP_BYTES` a step) cannot fit in memory."""
-    n = check_count("n_steps", n, error=LawError)
+    n = whole_number("n_steps", n, error=LawError)
     check_memory(f"n_steps = {n} output steps ({what}, {STEP_BYTES} bytes a step)", (n + 1) * STEP_BYTES,
                  error=LawError)
     return n

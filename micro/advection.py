@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from ._dolfinx import MPI, PETSc
+from .fe import MPI, PETSc
 from .mesh import EAST, NORTH, SOUTH, WEST
 
 import ufl  # noqa: E402  (after the guarded dolfinx import)

@@ -29,9 +29,8 @@ import math
 
 import numpy as np
 
-from ._dolfinx import MPI
-from .constraints import _collapse_map
 from .errors import RunError
+from .fe import MPI, collapse_map, direct_solver
 
 __all__ = ["ContactPathMotion", "MeshMotionError"]
 
@@ -118,7 +117,7 @@ class ContactPathMotion:
 
         # velocity dofs (collapsed V, blocked) ↔ mixed-space indices ↔ geometry nodes
         msh = cm.mesh
-        V, vmap = _collapse_map(W.sub(0))
+        V, vmap = collapse_map(W.sub(0))
         self.V = V
         self._w_of_v = vmap.reshape(-1, V.dofmap.index_map_bs)
         gdm = np.asarray(msh.geometry.dofmaps[0])
@@ -153,9 +152,8 @@ class ContactPathMotion:
         from dolfinx import fem
         from dolfinx.fem import petsc as fem_petsc
 
-        from ._dolfinx import PETSc
+        from .fe import PETSc
         from .constraints import ConstraintMap
-        from .stokes import make_ksp
 
         msh = self.cm.mesh
         cell = msh.basix_cell()
@@ -169,11 +167,7 @@ class ContactPathMotion:
         A.assemble()
         Ar = A.PtAP(cmap.P)
         Ar.setOption(PETSc.Mat.Option.SYMMETRIC, True)
-        ksp = make_ksp(self.comm, "alemotion_")
-        pc = ksp.getPC()
-        pc.setType("cholesky")
-        pc.setFactorSolverType("mumps")
-        ksp.setFromOptions()  # a user's -alemotion_* options win
+        ksp = direct_solver(self.comm, "alemotion_", symmetric=True)  # a user's -alemotion_* options win
         ksp.setOperators(Ar)
         ksp.setUp()
         self._A, self._Ar, self._ksp, self._cmap = A, Ar, ksp, cmap
@@ -185,8 +179,8 @@ class ContactPathMotion:
 
     def _extend(self, idx, vals, case: str) -> np.ndarray:
         """The extension's full vector (owned and ghost entries) for the surface values."""
-        from ._dolfinx import PETSc
-        from .stokes import ConvergenceError
+        from .fe import PETSc
+        from .nonlinear import ConvergenceError
 
         L, y = self._L, self._y
         with L.localForm() as lf:

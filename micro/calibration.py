@@ -40,7 +40,8 @@ from scipy.optimize import least_squares, nnls
 from scipy.special import expit
 
 from .errors import DataError, InputError, RunError
-from .melt import CarreauYasuda, Cross, MeltLaw, MultiModeMaxwell, Newtonian, check_positive
+from .checks import positive_array
+from .melt import CarreauYasuda, Cross, MeltLaw, MultiModeMaxwell, Newtonian
 
 __all__ = [
     "FitError",
@@ -87,8 +88,8 @@ class ViscosityData:
         if g.size < 2:
             raise InputError(f"viscosity data need at least 2 points, got {g.size}")
         try:
-            check_positive(RATE_COLUMN, g)
-            check_positive(VISCOSITY_COLUMN, e)
+            positive_array(RATE_COLUMN, g)
+            positive_array(VISCOSITY_COLUMN, e)
         except ValueError as exc:
             raise InputError(str(exc)) from None
         order = np.argsort(g, kind="stable")
@@ -351,7 +352,7 @@ def fit_multimode_maxwell(
     if int(n_modes) < 1:
         raise InputError(f"n_modes must be ≥ 1, got {n_modes!r}")
     try:
-        strain = float(check_positive("strain", strain))
+        strain = float(positive_array("strain", strain))
     except ValueError as exc:
         raise InputError(str(exc)) from None
     _warn_repeats(d)

@@ -40,7 +40,7 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._dolfinx import MPI, PETSc, dolfinx
+from .fe import MPI, PETSc, collapse_map, dolfinx
 from .mesh import FIBRE_TAG0, CellMesh
 
 __all__ = ["ConstraintMap"]
@@ -48,12 +48,6 @@ __all__ = ["ConstraintMap"]
 log = logging.getLogger(__name__)
 
 _FREE, _FIBRE, _FIXED = 0, 1, 2
-
-
-def _collapse_map(sub):
-    V, m = sub.collapse()
-    m = np.asarray(m[0] if isinstance(m, (list, tuple)) and len(m) == 1 and np.ndim(m[0]) == 1 else m).ravel()
-    return V, m.astype(np.int64)
 
 
 class _LiftVectors(Mapping):
@@ -131,7 +125,7 @@ class ConstraintMap:
         comp = np.full(n_local, -1, dtype=np.int64)
         coords = np.zeros((n_local, 2))
         for c, sub in ((0, W.sub(0).sub(0)), (1, W.sub(0).sub(1)), (2, W.sub(1))):
-            Vc, mc = _collapse_map(sub)
+            Vc, mc = collapse_map(sub)
             comp[mc] = c
             coords[mc] = Vc.tabulate_dof_coordinates()[: len(mc), :2]
         if np.any(comp < 0):  # pragma: no cover

@@ -23,11 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._dolfinx import MPI, PETSc
 from .constraints import ConstraintMap
+from .fe import MPI, PETSc, collapse_map, direct_solver, mumps_amf_ordering
 from .melt import MeltLaw
 from .mesh import CellMesh
-from .stokes import ConvergenceError, MeltForms, NewtonOps, SolveInfo, make_ksp, newton_iterations
+from .nonlinear import ConvergenceError, NewtonOps, newton
+from .stokes import MeltForms, SolveInfo
 
 from dolfinx.fem import petsc as fem_petsc  # noqa: E402
 
@@ -110,14 +111,9 @@ class FibreFlowSolver:
         self._r = self.cmap.create_reduced_vector()
         self._dxm = self._r.duplicate()
         self._full = self._F.duplicate()
-        self._ksp = make_ksp(self.comm, f"fibreflow{_count}_")
-        if self.forms.linear:
-            # the reduced Stokes matrix of a linear law is symmetric (indefinite): LDLᵀ
-            # (MUMPS, 2×2 pivots) factorises it in less time and memory than LU
-            pc = self._ksp.getPC()
-            pc.setType("cholesky")
-            pc.setFactorSolverType("mumps")
-            self._ksp.setFromOptions()
+        # the reduced Stokes matrix of a linear law is symmetric (indefinite): LDLᵀ (MUMPS,
+        # 2×2 pivots) factorises it in less time and memory than LU
+        self._ksp = direct_solver(self.comm, f"fibreflow{_count}_", symmetric=self.forms.linear)
         self._key = None
         self.U = np.zeros((self.n_fibres, 3))
         self.G = np.zeros((2, 2))
@@ -163,20 +159,9 @@ class FibreFlowSolver:
             self._set_ordering()
 
     def _set_ordering(self) -> None:
-        """MUMPS ordering AMF, without the compressed-graph pre-processing, for the
-        symmetric (LDLᵀ) factorisation, unless the user's PETSc options say otherwise.
-        At the RVE's paper resolution the analysis with METIS (MUMPS' default) took
-        8.3 s of a 14.7 s factorisation, AMF 1.7 s of 9.3 s, for the same residual
-        (``bench/rve_factorisation.py`` measures both)."""
-        opts = PETSc.Options()
-        prefix = self._ksp.getOptionsPrefix() or ""
-        pc = self._ksp.getPC()
-        pc.setFactorSetUpSolverType()
-        F = pc.getFactorMatrix()
-        F.setOptionsPrefix(prefix)  # the user's -<prefix>mat_mumps_* options still reach MUMPS
-        for k, v in ((7, 2), (12, 1)):
-            if not opts.hasName(f"{prefix}mat_mumps_icntl_{k}"):
-                F.setMumpsIcntl(k, v)
+        """MUMPS ordering AMF for the symmetric (LDLᵀ) factorisation, unless the user's
+        PETSc options say otherwise (:func:`~micro.fe.mumps_amf_ordering`)."""
+        mumps_amf_ordering(self._ksp)
         self._ordered = True
 
     def _solve_reduced(self, case: str) -> None:
@@ -298,7 +283,7 @@ class FibreFlowSolver:
             return SolveInfo(0, r / scale if scale else 0.0, True, time.perf_counter() - t0)
         ops = NewtonOps(lambda: self._factorise(fm.J), lambda: self._solve_reduced(case), self._step, self._residual,
                         self.x, self._sync)
-        k, rel = newton_iterations(ops, r, scale, rtol=self.rtol, max_iter=self.max_iter, case=case)
+        k, rel = newton(ops, r, scale, rtol=self.rtol, max_iter=self.max_iter, case=case)
         return SolveInfo(k, rel, True, time.perf_counter() - t0)
 
     # ---------------------------------------------------------------------------------
@@ -525,9 +510,7 @@ class FibreFlowSolver:
     def _pressure_mask(self) -> PETSc.Vec:
         """1 at the pressure dofs, 0 at the velocity dofs (a full vector)."""
         if getattr(self, "_pmask", None) is None:
-            from .constraints import _collapse_map
-
-            _, m = _collapse_map(self.forms.W.sub(1))
+            _, m = collapse_map(self.forms.W.sub(1))
             v = self._full.duplicate()
             with v.localForm() as lf:
                 lf.set(0.0)
@@ -539,9 +522,7 @@ class FibreFlowSolver:
         """The pressure space and the local indices (into the mixed vector) of the P1
         pressure dofs this rank owns."""
         if getattr(self, "_pdofs", None) is None:
-            from .constraints import _collapse_map
-
-            Q, m = _collapse_map(self.forms.W.sub(1))
+            Q, m = collapse_map(self.forms.W.sub(1))
             n_own = Q.dofmap.index_map.size_local
             self._pdofs = (Q, m[:n_own])
         return self._pdofs

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DataError, MissingFileError, RunError, WriteError
+from .errors import DataError, MissingFileError, WriteError
 
 __all__ = ["WriteError", "atomic_path", "clear_stale_temporaries", "write_bytes", "write_json", "read_commented_csv",
            "decode_utf8", "h5_writer",

@@ -25,38 +25,15 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .checks import positive_array, rates_array
+
 __all__ = [
     "MeltLaw",
     "GeneralizedNewtonian",
     "Cross",
     "CarreauYasuda",
     "MultiModeMaxwell",
-    "check_positive",
-    "check_rates",
 ]
-
-
-def check_positive(name: str, value, *, allow_zero: bool = False) -> np.ndarray:
-    """Return ``value`` as a float array, or raise ``ValueError`` naming ``name``.
-
-    Rejects NaN, infinities and non-positive entries (zero too unless ``allow_zero``).
-    """
-    arr = np.asarray(value, dtype=float)
-    if arr.size == 0:
-        raise ValueError(f"{name} is empty")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        raise ValueError(f"{name} must be finite, got {arr[bad].ravel()[0]!r}")
-    bad = arr < 0 if allow_zero else arr <= 0
-    if bad.any():
-        rule = "non-negative" if allow_zero else "positive"
-        raise ValueError(f"{name} must be {rule}, got {arr[bad].ravel()[0]!r}")
-    return arr
-
-
-def check_rates(gamma_dot, name: str = "shear rate") -> np.ndarray:
-    """Validate strain rates (1/s): finite and strictly positive."""
-    return check_positive(name, gamma_dot)
 
 
 class MeltLaw(ABC):
@@ -145,19 +122,19 @@ class GeneralizedNewtonian(MeltLaw):
         return False
 
     def shear_viscosity(self, gamma_dot, strain=None) -> np.ndarray:
-        return self.viscosity(check_rates(gamma_dot))
+        return self.viscosity(rates_array(gamma_dot))
 
     def planar_extensional_viscosity(self, eps_dot, strain=None) -> np.ndarray:
         # D = diag(ε̇, −ε̇)  ⇒  γ̇ = sqrt(2 D:D) = 2 ε̇ and σ_xx − σ_yy = 4 η(2ε̇) ε̇
-        e = check_rates(eps_dot, "extension rate")
+        e = rates_array(eps_dot, "extension rate")
         return 4.0 * self.viscosity(2.0 * e)
 
 
 def _check_plateaus(law) -> None:
     """η_0 > 0, λ > 0 and 0 ≤ η_inf < η_0, shared by the Cross and Carreau–Yasuda laws."""
-    check_positive("eta_0", law.eta_0)
-    check_positive("lam", law.lam)
-    check_positive("eta_inf", law.eta_inf, allow_zero=True)
+    positive_array("eta_0", law.eta_0)
+    positive_array("lam", law.lam)
+    positive_array("eta_inf", law.eta_inf, allow_zero=True)
     if law.eta_inf >= law.eta_0:
         raise ValueError(f"eta_inf must be below eta_0 = {law.eta_0!r}, got {law.eta_inf!r}")
 
@@ -181,7 +158,7 @@ class Cross(GeneralizedNewtonian):
 
     def __post_init__(self):
         _check_plateaus(self)
-        check_positive("m", self.m)
+        positive_array("m", self.m)
         if self.m > 1.0:
             raise ValueError(f"m must be in (0, 1], got {self.m!r}")
 
@@ -218,8 +195,8 @@ class CarreauYasuda(GeneralizedNewtonian):
 
     def __post_init__(self):
         _check_plateaus(self)
-        check_positive("a", self.a)
-        check_positive("n", self.n)
+        positive_array("a", self.a)
+        positive_array("n", self.n)
         if self.n > 1.0:
             raise ValueError(f"n must be in (0, 1], got {self.n!r}")
 
@@ -245,7 +222,7 @@ class Newtonian(GeneralizedNewtonian):
     kind: str = field(default="newtonian", init=False, repr=False)
 
     def __post_init__(self):
-        check_positive("eta", self.eta)
+        positive_array("eta", self.eta)
 
     @property
     def eta0(self) -> float:
@@ -292,19 +269,19 @@ class MultiModeMaxwell(MeltLaw):
     kind: str = field(default="maxwell", init=False, repr=False)
 
     def __post_init__(self):
-        G = check_positive("G", self.G).ravel()
-        lam = check_positive("lam", self.lam).ravel()
+        G = positive_array("G", self.G).ravel()
+        lam = positive_array("lam", self.lam).ravel()
         if G.shape != lam.shape:
             raise ValueError(f"G has {G.size} modes but lam has {lam.size}")
-        check_positive("eta_s", self.eta_s, allow_zero=True)
+        positive_array("eta_s", self.eta_s, allow_zero=True)
         object.__setattr__(self, "G", tuple(map(float, G)))
         object.__setattr__(self, "lam", tuple(map(float, lam)))
 
     @classmethod
     def from_viscosities(cls, eta_modes, lam, eta_s: float = 0.0) -> "MultiModeMaxwell":
         """Build from mode viscosities η_i (Pa·s) and relaxation times λ_i (s)."""
-        eta_modes = check_positive("eta_modes", eta_modes).ravel()
-        lam = check_positive("lam", lam).ravel()
+        eta_modes = positive_array("eta_modes", eta_modes).ravel()
+        lam = positive_array("lam", lam).ravel()
         return cls(G=tuple(eta_modes / lam), lam=tuple(lam), eta_s=eta_s)
 
     @property
@@ -336,11 +313,11 @@ class MultiModeMaxwell(MeltLaw):
         return 1.0 / (3.0 * self.eta_modes)
 
     def _startup(self, rate, strain):
-        rate = check_rates(rate)
+        rate = rates_array(rate)
         eta_i = self.eta_modes
         if strain is None:
             return np.full_like(rate, self.eta0)
-        strain = check_positive("strain", strain)
+        strain = positive_array("strain", strain)
         t = np.asarray(strain / rate)[..., None]
         lam = np.asarray(self.lam)
         return self.eta_s + np.sum(eta_i * -np.expm1(-t / lam), axis=-1)
@@ -362,7 +339,7 @@ class MultiModeMaxwell(MeltLaw):
         (exponential integrator): unconditionally stable, and for dt ≫ λ_i it tends to
         the viscous limit τ_i = 2 η_i D instead of oscillating or blowing up.
         """
-        dt = float(check_positive("dt", dt))
+        dt = float(positive_array("dt", dt))
         lam = np.asarray(self.lam)
         a = np.exp(-dt / lam)
         b = -np.expm1(-dt / lam)
@@ -379,7 +356,7 @@ class MultiModeMaxwell(MeltLaw):
         D it is :meth:`step_coefficients`' update; for dt ≫ λ_i it tends to the viscous
         limit, for dt ≪ λ_i to the trapezoidal rule.
         """
-        dt = float(check_positive("dt", dt))
+        dt = float(positive_array("dt", dt))
         x = dt / np.asarray(self.lam)
         a = np.exp(-x)
         one_minus_a = -np.expm1(-x)

@@ -95,7 +95,7 @@ def check_law(kind: str, *, data=None, rates=DEFAULT_RATES, strains=DEFAULT_STRA
             the shipped PEEK 380 °C data, and then the shipped law is checked (and
             ``shipped_vs_refit_max_abs_log10`` says how far it is from a fresh fit).
     """
-    from ._dolfinx import MPI
+    from .fe import MPI
     from .calibration import ViscosityData, read_viscosity_csv
     from .single_element import extension_rate_sweep, shear_rate_sweep, strain_sweep
 
@@ -146,7 +146,7 @@ def run_melt_checks(out_dir, *, laws=LAWS, data=None, rates=DEFAULT_RATES, strai
     """Calibrate and check every law in ``laws`` (on ``data``, default the shipped
     PEEK 380 °C data: see :func:`check_law`); write ``melt_summary.json`` and
     ``peek_melt.png`` to ``out_dir`` on rank 0. Returns the summary dictionary."""
-    from ._dolfinx import MPI, versions
+    from .fe import MPI, versions
     from .calibration import ViscosityData, read_viscosity_csv
     from .io import write_json
 
@@ -203,7 +203,7 @@ def main(argv=None) -> int:
     bad = [k for k in laws if k not in LAWS]
     if bad:
         p.error(f"unknown law(s) {', '.join(bad)}; allowed: {', '.join(LAWS)}")
-    from ._dolfinx import MPI
+    from .fe import MPI
 
     try:
         summary = run_melt_checks(args.out, laws=laws, data=args.data, show_progress=not args.quiet)

@@ -245,7 +245,7 @@ def mesh_arrays(cell: PeriodicCell, spec: MeshSpec = MeshSpec()) -> MeshArrays:
         GeometryError: a cell gmsh cannot mesh as required.
         KeyboardInterrupt: Ctrl-C while gmsh meshed (after gmsh has returned).
     """
-    from ._gmsh import gmsh_model
+    from .gmsh_session import gmsh_model
 
     _check_spec(cell, spec)
     t0 = time.perf_counter()
@@ -328,7 +328,7 @@ def build_mesh(arrays: MeshArrays | None, cell: PeriodicCell, spec: MeshSpec, co
         ValueError: on every rank, if the arrays are not a mesh of ``spec`` (wrong type,
             order or shapes, nodes out of range).
     """
-    from ._dolfinx import MPI, dolfinx
+    from .fe import MPI, dolfinx
     from dolfinx.io.gmsh import ufl_mesh
     from dolfinx.io.utils import distribute_entity_data
 
@@ -406,7 +406,7 @@ def mesh_cell(cell: PeriodicCell, spec: MeshSpec = MeshSpec(), comm=None, *, gho
         GeometryError: a cell gmsh cannot mesh as required (on every rank).
         KeyboardInterrupt: Ctrl-C while gmsh meshed on rank 0 (on every rank).
     """
-    from ._dolfinx import MPI
+    from .fe import MPI
 
     comm = comm or MPI.COMM_WORLD
     _check_spec(cell, spec)

@@ -31,7 +31,7 @@ def provenance(comm=None, **extra) -> dict:
         "utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "command": " ".join(sys.argv),
     }
-    fe = sys.modules.get("micro._dolfinx")  # report the FE stack only if this run used it
+    fe = sys.modules.get("micro.fe")  # report the FE stack only if this run used it
     if fe is not None:
         out.update(fe.versions())
     out["mpi_ranks"] = comm.size if comm is not None else 1

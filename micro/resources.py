@@ -27,7 +27,7 @@ import time
 
 from .errors import InputError
 
-__all__ = ["available_memory", "check_memory", "check_count", "GB"]
+__all__ = ["available_memory", "check_memory", "GB"]
 
 GB = 1e9  # bytes in the GB the messages quote
 
@@ -145,20 +145,3 @@ def check_memory(what: str, n_bytes: float, *, comm=None, error: type[InputError
         message = comm.bcast(message, root=0)
     if message is not None:
         raise error(message)
-
-
-def check_count(name: str, value, *, minimum: int = 1, error: type[InputError] = InputError) -> int:
-    """``value`` as an int if it is a whole number (an ``int`` or a numpy integer, not a
-    bool or a float) ≥ ``minimum``, else an :class:`~micro.errors.InputError` naming
-    ``name`` (or ``error``, a subclass): a float such as ``1e9`` is refused with the
-    integer to write instead."""
-    import numbers
-
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        hint = ""
-        if isinstance(value, float) and math.isfinite(value) and value.is_integer():
-            hint = f" (write it as the integer {int(value)})"
-        raise error(f"{name} must be a whole number ≥ {minimum}, got {value!r} ({type(value).__name__}){hint}")
-    if value < minimum:
-        raise error(f"{name} must be a whole number ≥ {minimum}, got {value!r}")
-    return int(value)

@@ -57,7 +57,8 @@ import numpy as np
 from .calibration import resolve_law
 from .friction import solve_threshold_springs, solve_threshold_springs_floating
 from .geometry import GeometryError, PeriodicCell
-from .melt import GeneralizedNewtonian, MeltLaw, MultiModeMaxwell, check_rates
+from .checks import rates_array
+from .melt import GeneralizedNewtonian, MeltLaw, MultiModeMaxwell
 
 __all__ = ["RVESetup", "RVEResult", "RVEModel", "run_rve", "run_arrangements", "rve_cell", "MESH_PRESETS", "DEFAULT_RATES",
            "PRESSURE_STATS"]
@@ -459,9 +460,9 @@ class RVEModel:
                  n_steps: int = 20, comm=None, mesh_arrays=None):
         if analysis not in ("quasi-steady", "transient"):
             raise ValueError(f"analysis must be 'quasi-steady' or 'transient', got {analysis!r}")
-        from .resources import check_count
+        from .checks import whole_number
 
-        n_steps = check_count("n_steps", n_steps)  # a whole number ≥ 1 (InputError, a ValueError)
+        n_steps = whole_number("n_steps", n_steps)  # a whole number ≥ 1 (InputError, a ValueError)
         self.setup = RVESetup() if setup is None else setup
         self.law = resolve_law(law)
         if isinstance(self.law, GeneralizedNewtonian) and not self.law.is_newtonian:
@@ -495,7 +496,7 @@ class RVEModel:
         """Mesh, solver and the linear basis (built once)."""
         if self._basis is not None:
             return self._basis
-        from ._dolfinx import MPI
+        from .fe import MPI
         from .fibre_flow import FibreFlowSolver
         from .mesh import mesh_cell
 
@@ -607,12 +608,12 @@ class RVEModel:
                 raise ValueError(f"analysis must be 'quasi-steady' or 'transient', got {analysis!r}")
             self.analysis = analysis
         if n_steps is not None:
-            from .resources import check_count
+            from .checks import whole_number
 
-            self.n_steps = check_count("n_steps", n_steps)
+            self.n_steps = whole_number("n_steps", n_steps)
         self._show_progress = show_progress  # the transient steps' bars too
 
-        rates = np.sort(check_rates(np.atleast_1d(rates), "RVE shear rate"))  # finite and > 0
+        rates = np.sort(rates_array(np.atleast_1d(rates), "RVE shear rate"))  # finite and > 0
         t_all = time.perf_counter()
         self.basis()
         st = self.setup
@@ -744,7 +745,7 @@ class RVEModel:
         out["banded"][i] = bool(out["P_min"][i] <= st.dP_req) if st.loading == "platens" else False
         stats_ok = all(math.isfinite(stats[j + 1]) and math.isfinite(stats[j + 2]) for j in (0, 3) if stats[j] > 0)
         if not all(np.all(np.isfinite(v)) for v in (force, U, D)) or not stats_ok or not math.isfinite(tau):
-            from .stokes import ConvergenceError
+            from .nonlinear import ConvergenceError
 
             raise ConvergenceError(f"RVE at {rate:g} 1/s: the solution is not finite")
 
@@ -754,7 +755,7 @@ class RVEModel:
         is fixed only up to a constant (no side carries a traction): it is measured from
         its area-weighted mean there, so that the statistics do not depend on where the
         solver pinned it."""
-        from ._dolfinx import MPI
+        from .fe import MPI
 
         b = self._basis
         p = w @ b.pressure
@@ -850,7 +851,7 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
     from .mesh import mesh_arrays
     from .rates import merge_rates, missing_rates, select_rates
 
-    from ._dolfinx import MPI
+    from .fe import MPI
 
     comm = comm or MPI.COMM_WORLD
     seeds = [int(s) for s in seeds]

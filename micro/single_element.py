@@ -28,8 +28,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._dolfinx import MPI, dolfinx
-from .melt import MeltLaw, check_positive, check_rates
+from .fe import MPI, dolfinx
+from .checks import positive_array, rates_array
+from .melt import MeltLaw
 from .progress import progress
 from .stokes import MeltFlowSolver
 
@@ -92,7 +93,7 @@ class HomogeneousCell:
     def __init__(self, law: MeltLaw, *, n: int = 2, L: float = 1.0, comm=MPI.COMM_WORLD):
         if int(n) < 1:
             raise ValueError(f"n (cells per side) must be ≥ 1, got {n!r}")
-        L = float(check_positive("L", L))
+        L = float(positive_array("L", L))
         self.L, self.n, self.law = L, int(n), law
         self.mesh = dolfinx.mesh.create_rectangle(
             comm, [np.array([0.0, 0.0]), np.array([L, L])], [self.n, self.n], dolfinx.mesh.CellType.triangle
@@ -128,8 +129,8 @@ class HomogeneousCell:
     def run(self, mode: str, rate: float, strains) -> np.ndarray:
         """Start from rest, hold ``rate`` (1/s), return the viscosity (Pa·s) at each
         strain in increasing ``strains``."""
-        rate = float(check_rates(rate, "rate"))
-        strains = check_positive("strain", strains).ravel()
+        rate = float(rates_array(rate, "rate"))
+        strains = positive_array("strain", strains).ravel()
         if np.any(np.diff(strains) <= 0):
             raise ValueError("strains must be strictly increasing")
         self.solver.reset()
@@ -155,8 +156,8 @@ def _exact(law: MeltLaw, mode: str, rate, strain):
 
 
 def _rate_sweep(law, mode, rates, strain, n_steps, n, comm, show_progress) -> SweepResult:
-    rates = check_rates(rates, "rate").ravel()
-    strain = float(check_positive("strain", strain))
+    rates = rates_array(rates, "rate").ravel()
+    strain = float(positive_array("strain", strain))
     if int(n_steps) < 1:
         raise ValueError(f"n_steps must be ≥ 1, got {n_steps!r}")
     cell = HomogeneousCell(law, n=n, comm=comm)
@@ -191,7 +192,7 @@ def strain_sweep(
 ) -> SweepResult:
     """Viscosity against strain at constant ``rate`` (Fig. 3b: shear to 300 % at 10 1/s,
     engineering strain; extension against true strain)."""
-    strains = check_positive("strain", strains).ravel()
+    strains = positive_array("strain", strains).ravel()
     cell = HomogeneousCell(law, n=n, comm=comm)
     t0 = time.perf_counter()
     eta = cell.run(mode, rate, strains)

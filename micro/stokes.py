@@ -30,24 +30,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._dolfinx import MPI, PETSc, dolfinx
+from .fe import MPI, PETSc, direct_solver, dolfinx
 from .melt import GeneralizedNewtonian, MeltLaw, MultiModeMaxwell
+from .nonlinear import ConvergenceError, NewtonOps, newton
 
 import basix.ufl  # noqa: E402  (after the guarded dolfinx import)
 import ufl  # noqa: E402
 from dolfinx import fem  # noqa: E402
 from dolfinx.fem import petsc as fem_petsc  # noqa: E402
-from .errors import RunError
 
-__all__ = ["ConvergenceError", "SolveInfo", "MeltForms", "MeltFlowSolver", "NewtonOps", "make_ksp", "newton_iterations"]
+__all__ = ["SolveInfo", "MeltForms", "MeltFlowSolver"]
 
 log = logging.getLogger(__name__)
 
 _instance_counter = 0
-
-
-class ConvergenceError(RunError):
-    """A solve that did not converge; the message names the case and the residual."""
 
 
 @dataclass(frozen=True)
@@ -71,75 +67,6 @@ def _lowest_left_vertex(domain):
 
 def _sym_grad(u):
     return ufl.sym(ufl.grad(u))
-
-
-def make_ksp(comm, prefix: str):
-    """A direct solver: KSP preonly + MUMPS LU."""
-    ksp = PETSc.KSP().create(comm)
-    ksp.setOptionsPrefix(prefix)
-    ksp.setType("preonly")
-    pc = ksp.getPC()
-    pc.setType("lu")
-    pc.setFactorSolverType("mumps")
-    ksp.setFromOptions()
-    return ksp
-
-
-def newton_iterations(ops, r: float, scale: float, *, rtol: float, max_iter: int, case: str) -> tuple[int, float]:
-    """Newton's method with a backtracking line search on the residual norm.
-
-    ``ops`` provides ``factorise()`` (the tangent at the current state), ``direction()``
-    (solve for the update with the current residual), ``step(alpha)`` (state −= alpha ×
-    update), ``residual()`` (its norm at the current state, refreshing the residual),
-    ``snapshot()``, ``restore(s)`` and ``drop(s)``. ``r`` is the current residual norm,
-    ``scale`` the load scale it is measured against. Returns (iterations, r/scale).
-
-    Raises:
-        ConvergenceError: no convergence in ``max_iter`` iterations, or a non-finite
-            residual; the message names ``case`` and the residual.
-    """
-    for k in range(1, max_iter + 1):
-        ops.factorise()
-        ops.direction()
-        snap = ops.snapshot()
-        alpha, r_new = 1.0, np.inf
-        for _ in range(12):
-            ops.step(alpha)
-            r_new = ops.residual()
-            if np.isfinite(r_new) and r_new <= (1.0 - 1e-4 * alpha) * r:
-                break
-            ops.restore(snap)
-            alpha *= 0.5
-        else:  # no decrease found: take the smallest step and go on
-            ops.step(alpha)
-            r_new = ops.residual()
-        ops.drop(snap)
-        if not np.isfinite(r_new):
-            raise ConvergenceError(f"{case}: Newton residual became {r_new} at iteration {k}")
-        r = r_new
-        log.debug("%s: Newton it %d, |F|/|F0| = %.3e, step %.3g", case, k, r / scale, alpha)
-        if r <= rtol * scale:
-            return k, r / scale
-    raise ConvergenceError(f"{case}: Newton did not converge in {max_iter} iterations, residual {r / scale:.3e} (relative)")
-
-
-class NewtonOps:
-    """Adapter from a solver's own methods to :func:`newton_iterations`; ``vec`` is the
-    state vector, ``sync`` refreshes its ghosts."""
-
-    def __init__(self, factorise, direction, step, residual, vec, sync):
-        self.factorise, self.direction, self.step, self.residual = factorise, direction, step, residual
-        self._vec, self._sync = vec, sync
-
-    def snapshot(self):
-        return self._vec.copy()
-
-    def restore(self, s):
-        s.copy(self._vec)
-        self._sync()
-
-    def drop(self, s):
-        s.destroy()
 
 
 class MeltForms:
@@ -350,7 +277,7 @@ class MeltFlowSolver:
         self._A = fem_petsc.create_matrix(self._J)
         self._b = fem_petsc.create_vector(self.W)
         self._dx = self._b.duplicate()
-        self._ksp = make_ksp(self.comm, self._prefix)
+        self._ksp = direct_solver(self.comm, self._prefix)
         self._matrix_key = None  # what the current factorisation was built for
         self.time = 0.0
 
@@ -428,7 +355,7 @@ class MeltFlowSolver:
             return 0, (r / scale if scale else 0.0), True
         ops = NewtonOps(lambda: self._assemble_matrix(self._J), lambda: self._newton_step(case), self._update,
                         lambda: self._residual(self._F), self.w.x.petsc_vec, self.w.x.scatter_forward)
-        k, rel = newton_iterations(ops, r, scale, rtol=self.rtol, max_iter=self.max_iter, case=case)
+        k, rel = newton(ops, r, scale, rtol=self.rtol, max_iter=self.max_iter, case=case)
         return k, rel, True
 
     # ---------------------------------------------------------------------------------

@@ -42,7 +42,7 @@ import numpy as np
 
 from .calibration import resolve_law
 from .friction import Coulomb, ThresholdSpring
-from .melt import check_rates
+from .checks import rates_array
 
 __all__ = ["TwoFibreSetup", "TwoFibreResult", "TwoFibreModel", "DEFAULT_RATES", "DEFAULT_MESH", "run_two_fibre",
            "no_polymer_path"]
@@ -323,9 +323,9 @@ class TwoFibreModel:
             raise ValueError(f"cfl must lie in (0, {_CFL_MAX}], got {cfl!r}")
         if path == "moving" and analysis != "transient":
             raise ValueError("path='moving' is a transient analysis: give analysis='transient'")
-        from .resources import check_count
+        from .checks import whole_number
 
-        n_steps = check_count("n_steps", n_steps)  # a whole number ≥ 1 (InputError, a ValueError)
+        n_steps = whole_number("n_steps", n_steps)  # a whole number ≥ 1 (InputError, a ValueError)
         if path == "moving" and n_steps < 2:
             raise ValueError(f"path='moving' needs n_steps ≥ 2 (one step would not leave the aligned "
                              f"configuration), got {n_steps!r}")
@@ -352,7 +352,7 @@ class TwoFibreModel:
     def _ensure_solver(self):
         if self._solver is not None:
             return self._solver
-        from ._dolfinx import MPI
+        from .fe import MPI
         from .fibre_flow import FibreFlowSolver
         from .geometry import two_fibre_cell
         from .mesh import mesh_cell
@@ -440,16 +440,14 @@ class TwoFibreModel:
     def _path_tools(self):
         """The moving mesh and the mode-stress advection (made once, on first use)."""
         if getattr(self, "_motion", None) is None:
-            from ._dolfinx import MPI, dolfinx
             from .advection import PeriodicDGAdvection
             from .ale import ContactPathMotion
-
-            from .constraints import _collapse_map
+            from .fe import MPI, collapse_map, dolfinx
 
             fm = self._solver.forms
             motion = ContactPathMotion(self._cm, fixed=0, moving=1)
             try:
-                V, vmap = _collapse_map(fm.W.sub(0))
+                V, vmap = collapse_map(fm.W.sub(0))
                 self._w_of_v = vmap.reshape(-1, V.dofmap.index_map_bs)
                 same = (self._w_of_v.shape == motion._w_of_v.shape and np.array_equal(
                     V.tabulate_dof_coordinates(), motion.V.tabulate_dof_coordinates()))
@@ -552,7 +550,7 @@ class TwoFibreModel:
         from .provenance import provenance
 
         st = self.setup if friction is None else TwoFibreSetup(**{**asdict(self.setup), "friction": friction})
-        rates = check_rates(rates, "rate").ravel()
+        rates = rates_array(rates, "rate").ravel()
         self._show_progress = show_progress  # the time steps' bars too
         t0 = time.perf_counter()
         n = rates.size
@@ -600,7 +598,7 @@ class TwoFibreModel:
         Returns gaps (µm), velocities (µm/s), t1 (s) and t1 over the melt's longest
         relaxation time (the transient analysis assumes step 1 has relaxed: t1 ≫ λ_max).
         """
-        from ._dolfinx import MPI
+        from .fe import MPI
         from .calibration import peek_380C
         from .fibre_flow import FibreFlowSolver
         from .geometry import two_fibre_cell
@@ -675,7 +673,7 @@ def _lift_off(solver, setup, v, M, case):
             break
         a, fa, b = b, fb, b - fb * (b - a) / (fb - fa)
         Mb, fb = lift(b)
-    from .stokes import ConvergenceError
+    from .nonlinear import ConvergenceError
 
     raise ConvergenceError(f"{case}: lift-off balance did not converge (residual {fb:.3e} µN)")
 

@@ -16,15 +16,16 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid
 from scipy.optimize import brentq
 
-from .melt import GeneralizedNewtonian, check_positive
+from .checks import positive_array
+from .melt import GeneralizedNewtonian
 
 __all__ = ["poiseuille_profile", "poiseuille_fe"]
 
 
 def poiseuille_profile(law: GeneralizedNewtonian, G: float, H: float = 1.0, n: int = 4001):
     """Tabulated exact profile: returns (y, u) on 0 ≤ y ≤ H (u in length-unit/s)."""
-    G = float(check_positive("G", G))
-    H = float(check_positive("H", H))
+    G = float(positive_array("G", G))
+    H = float(positive_array("H", H))
     y = np.linspace(0.0, H, n)
     tau = G * y
     hi = 1.0
@@ -43,7 +44,7 @@ def poiseuille_fe(law: GeneralizedNewtonian, G: float, *, H: float = 1.0, Lx: fl
     """Solve the channel on an (ny/2) × ny triangle mesh; return a dict with the
     relative max velocity error at the P2 dofs, the fitted pressure gradient (Pa per
     length unit), Newton iterations, dofs and wall time (s)."""
-    from ._dolfinx import MPI, dolfinx
+    from .fe import MPI, dolfinx
     from .stokes import MeltFlowSolver
 
     comm = comm or MPI.COMM_WORLD

@@ -34,5 +34,5 @@ fi
 "$VENV/bin/python" -m pip install --quiet --upgrade pip >/dev/null 2>&1 || true
 "$VENV/bin/python" -m pip install --quiet -e ".[test]"
 # check that the FE stack imports the way the library imports it
-"$VENV/bin/python" -c 'import micro._dolfinx as d; print("bootstrap: DOLFINx", d.dolfinx.__version__)'
+"$VENV/bin/python" -c 'import micro.fe as d; print("bootstrap: DOLFINx", d.dolfinx.__version__)'
 touch "$VENV/.installed"

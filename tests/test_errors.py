@@ -25,7 +25,7 @@ def test_fe_errors_are_run_errors():
     pytest.importorskip("dolfinx_solver", reason="needs the FE stack")
     from macro.fe_squeeze import FEConvergenceError
     from micro.ale import MeshMotionError
-    from micro.stokes import ConvergenceError
+    from micro.nonlinear import ConvergenceError
 
     for cls in (ConvergenceError, MeshMotionError, FEConvergenceError):
         assert issubclass(cls, RunError), cls

@@ -136,7 +136,7 @@ def test_arrangements_split_over_rank_groups_give_the_serial_table(tmp_path, mpi
     code = ("import sys, numpy as np; from micro.rve import run_arrangements; from micro.table import RheologyTable; "
             "res, info = run_arrangements([0, 1, 2], mesh='coarse', rates=np.logspace(-3, 3, 5), group_size=int(sys.argv[1]), "
             "show_progress=False); t = RheologyTable.from_results(res); "
-            "from micro._dolfinx import MPI; MPI.COMM_WORLD.rank == 0 and t.save(sys.argv[2]); "
+            "from micro.fe import MPI; MPI.COMM_WORLD.rank == 0 and t.save(sys.argv[2]); "
             "MPI.COMM_WORLD.rank == 0 and print(sorted(info['computed']), "
             "[r.provenance['group']['meshed_ahead_by_group'] for r in res])")
     serial = run_cmd([sys.executable, "-c", code, "1", str(tmp_path / "t1.h5")])

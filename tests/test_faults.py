@@ -154,16 +154,16 @@ def test_a_read_only_cache_under_mpi_stops_every_rank_with_the_folder_named(tmp_
         if cache.parent == tmp_path:
             cache.chmod(0o755)
     assert rc == 1, (rc, err)
-    lines = [ln for ln in err.splitlines() if ln.startswith("cfpeek: error:")]
-    # every rank says it (mpiexec may stop the second before it has printed, once the first exits with 1)
-    assert 1 <= len(lines) <= 2 and all(f"cannot write {cache}: the cache folder cannot be written" in ln
-                                        for ln in lines), err
+    # every rank says it (mpiexec may stop the second before it has printed, once the first
+    # exits with 1, and may interleave the two ranks' lines: counted in the whole stream)
+    said = err.replace("\n", "")
+    assert "cfpeek: error:" in said and 1 <= said.count(f"cannot write {cache}: the cache folder cannot be written") <= 2, err
     assert not (tmp_path / "out").exists()
 
 
 _MPI_SAVE_FAILS = textwrap.dedent("""
     import resource, sys
-    from micro._dolfinx import MPI
+    from micro.fe import MPI
     import micro.rve, micro.two_fibre
     STAGE = sys.argv[1]
     cls = micro.two_fibre.TwoFibreResult if STAGE == "two_fibre" else micro.rve.RVEResult
@@ -404,7 +404,7 @@ def test_a_killed_writer_leaves_a_temporary_file_that_the_next_write_removes(tmp
 _AHEAD_INTERRUPTED = textwrap.dedent("""
     import sys
     import numpy as np
-    from micro._dolfinx import MPI
+    from micro.fe import MPI
     import micro.mesh
     from micro.rve import run_arrangements
     rank = MPI.COMM_WORLD.rank

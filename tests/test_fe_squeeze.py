@@ -271,7 +271,6 @@ def test_bad_inputs_raise_clear_errors():
 def test_histories_that_cannot_fit_are_refused_before_any_mesh():
     """n_steps whose history cannot fit in memory: a LawError naming n_steps and the GB,
     at once (before gmsh or a solve); a float count is refused with the integer to write."""
-    import time
 
     from macro.fe_squeeze import history_bytes
 
@@ -294,7 +293,7 @@ _MPI_SCRIPT = """
 import json, sys
 from macro.fe_squeeze import fe_squeeze, fe_squeeze_under_gap
 from macro.laws import Bingham
-from micro._dolfinx import MPI
+from micro.fe import MPI
 law = Bingham(1e5, 1000.0)
 s = fe_squeeze(law, 1e-4, 8e-4, 1e-3, mesh_size=0.2, m=1.0)
 r = fe_squeeze_under_gap(law, lambda t: 1e-4 * (1 - 0.2 * t), 4e-4, 1.0, n_steps=1, mesh_size=0.25, m=1.0,
@@ -343,7 +342,7 @@ def test_load_ramp_from_rest_is_sub_stepped_and_max_iter_is_honoured():
     a polygon gmsh cannot mesh is an error naming the polygon."""
     from macro.fe_squeeze import FEConvergenceError, _mesh_quarter, fe_squeeze, fe_squeeze_under_load
     from macro.laws import LawError, Newtonian, PowerLaw
-    from micro._dolfinx import MPI
+    from micro.fe import MPI
 
     r = fe_squeeze_under_load(Newtonian(1000.0), H, 4 * H, lambda t: 51.0 * t, 1.0, n_steps=1, mesh_size=0.5,
                               progress=False)
@@ -383,15 +382,17 @@ def test_a_field_file_that_cannot_be_written_is_a_write_error_naming_it(tmp_path
 
 _FIELDS_IN_A_FILE = """
 import sys
-from micro._dolfinx import MPI
+from micro.fe import MPI
 from macro.laws import Bingham
 from macro.fe_squeeze import fe_squeeze
 from micro.io import WriteError
 H = 1e-4
-try:
+said = __import__("pathlib").Path(sys.argv[2]) / f"rank{MPI.COMM_WORLD.rank}.txt"  # a file each: mpiexec may
+try:                                                                               # interleave the ranks' lines
     fe_squeeze(Bingham(10.0, 1.0), H, 4 * H, 1e-3, mesh_size=0.25, m=1.0, out_dir=sys.argv[1])
+    said.write_text("no error")
 except WriteError as e:
-    print(f"rank {MPI.COMM_WORLD.rank}: WriteError: {e}", flush=True)
+    said.write_text(f"rank {MPI.COMM_WORLD.rank}: WriteError: {e}")
 """
 
 
@@ -405,9 +406,10 @@ def test_a_field_folder_that_cannot_be_made_stops_every_rank(tmp_path, mpiexec):
     script = tmp_path / "job.py"
     script.write_text(_FIELDS_IN_A_FILE)
     env = {"PYTHONPATH": str(ROOT)}
-    for cmd in ([sys.executable], [mpiexec, "-n", "2", sys.executable]):
-        out = run_cmd([*cmd, str(script), str(blocker / "fields")], env=env, timeout=120).stdout
-        n = 1 if len(cmd) == 1 else 2
-        lines = sorted(ln for ln in out.splitlines() if ln.startswith("rank "))
-        assert [ln[:6] for ln in lines] == [f"rank {r}" for r in range(n)], out
-        assert all("cannot write" in ln and "a_file/fields" in ln for ln in lines), out
+    for n, cmd in ((1, [sys.executable]), (2, [mpiexec, "-n", "2", sys.executable])):
+        said = tmp_path / f"n{n}"
+        said.mkdir()
+        run_cmd([*cmd, str(script), str(blocker / "fields"), str(said)], env=env, timeout=120)
+        lines = [(said / f"rank{r}.txt").read_text() for r in range(n)]
+        assert all(ln.startswith(f"rank {r}: WriteError: cannot write") and "a_file/fields" in ln
+                   for r, ln in enumerate(lines)), lines

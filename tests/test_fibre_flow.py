@@ -70,7 +70,7 @@ def test_linear_solver_orders_with_amf_unless_the_user_says_otherwise():
     """The symmetric (LDLᵀ) factorisation uses MUMPS' AMF ordering (cheaper analysis at
     the RVE's size, bench/rve_factorisation.py); a user's -<prefix>mat_mumps_icntl_7
     still wins, and so do the solver's other prefixed MUMPS options."""
-    from micro._dolfinx import PETSc
+    from micro.fe import PETSc
     from micro.fibre_flow import FibreFlowSolver
     from micro.geometry import two_fibre_cell
     from micro.melt import Newtonian

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from micro._dolfinx import MPI
+from micro.fe import MPI
 
 import ufl  # noqa: E402
 from dolfinx import fem  # noqa: E402

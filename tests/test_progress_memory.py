@@ -15,6 +15,7 @@ from macro.laws import LawError, Newtonian
 from macro.process_window import POINT_BYTES, process_window, required_pressure, window_bytes
 from macro.roller import CompliantRoller, Tape, roller_pass
 from macro.thin_film import STEP_BYTES, FlowCurve, squeeze_under_gap, squeeze_under_load, squeeze_under_pressure
+from micro import checks
 from micro import progress as progress_mod
 from micro import resources
 from micro.errors import InputError
@@ -212,8 +213,8 @@ def test_a_float_count_is_refused_cleanly():
         process_window(LAW, Tape(), [0.1], [1e5], n_steps=2.5)
     for bad in (True, 0, -3, "10", None):
         with pytest.raises(InputError, match="n_steps"):
-            resources.check_count("n_steps", bad)
-    assert resources.check_count("n_steps", np.int64(7)) == 7
+            checks.whole_number("n_steps", bad)
+    assert checks.whole_number("n_steps", np.int64(7)) == 7
 
 
 def test_check_memory_compares_with_what_is_available(monkeypatch):

@@ -5,7 +5,7 @@ solves, extreme cases and bad input. Coarse meshes (the 'coarse' preset)."""
 import numpy as np
 import pytest
 
-from micro._dolfinx import MPI
+from micro.fe import MPI
 from micro.geometry import Fibre, GeometryError, PeriodicCell, two_fibre_cell
 from micro.melt import Newtonian
 from micro.rve import RVEModel, RVESetup, rve_cell

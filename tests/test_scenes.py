@@ -151,7 +151,7 @@ def test_cli_errors_are_one_line_and_leave_nothing_behind(tmp_path):
 
 _PROBE = ("import sys, json; from macro.pipeline import run_scene; r = run_scene(sys.argv[1], sys.argv[2], "
           "cache_dir=sys.argv[3], progress=False); "
-          "print(json.dumps({'mods': sorted(m for m in ('dolfinx', 'gmsh', 'petsc4py', 'micro._dolfinx', "
+          "print(json.dumps({'mods': sorted(m for m in ('dolfinx', 'gmsh', 'petsc4py', 'micro.fe', "
           "'micro.mesh', 'micro.fibre_flow', 'micro.rve', 'micro.two_fibre') if m in sys.modules), "
           "'computed': r.computed}, default=str))")
 
@@ -171,7 +171,7 @@ def test_macro_only_scene_imports_no_fe_and_builds_no_mesh(tmp_path):
 
 def test_no_polymer_scene_builds_no_mesh_and_gives_friction_only(tmp_path):
     r = _probe("no-polymer", tmp_path / "out", tmp_path / "cache")
-    assert not {"gmsh", "dolfinx", "micro._dolfinx", "micro.fibre_flow"} & set(r["mods"])  # gmsh meshes; none imported
+    assert not {"gmsh", "dolfinx", "micro.fe", "micro.fibre_flow"} & set(r["mods"])  # gmsh meshes; none imported
     from micro.two_fibre import TwoFibreResult
 
     res = TwoFibreResult.load(tmp_path / "out" / "two_fibre_friction.h5")

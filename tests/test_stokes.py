@@ -5,9 +5,10 @@ method does real work (the Newtonian predictor's parabola is wrong)."""
 import numpy as np
 import pytest
 
-from micro._dolfinx import MPI, dolfinx
+from micro.fe import MPI, dolfinx
 from micro.melt import Cross, Newtonian
-from micro.stokes import ConvergenceError, MeltFlowSolver
+from micro.nonlinear import ConvergenceError
+from micro.stokes import MeltFlowSolver
 from micro.verification import poiseuille_fe
 
 LAW = Cross(eta_0=421.0, lam=3.87e-4, m=0.7)
