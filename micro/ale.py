@@ -29,8 +29,15 @@ import math
 
 import numpy as np
 
+from .constraints import ConstraintMap
 from .errors import RunError
-from .fe import MPI, collapse_map, direct_solver
+from .fe import MPI, PETSc, collapse_map, direct_solver
+from .nonlinear import ConvergenceError
+
+import basix.ufl  # noqa: E402  (after the guarded import of micro.fe)
+import ufl  # noqa: E402
+from dolfinx import fem  # noqa: E402
+from dolfinx.fem import petsc as fem_petsc  # noqa: E402
 
 __all__ = ["ContactPathMotion", "MeshMotionError"]
 
@@ -147,14 +154,6 @@ class ContactPathMotion:
         this was written, not kept). The harmonic one changes cell areas by at most 16 %
         for a 0.5 µm slide on the default mesh (``bench/two_fibre_moving_path.py``
         records the extreme ratios of every run)."""
-        import basix.ufl
-        import ufl
-        from dolfinx import fem
-        from dolfinx.fem import petsc as fem_petsc
-
-        from .fe import PETSc
-        from .constraints import ConstraintMap
-
         msh = self.cm.mesh
         cell = msh.basix_cell()
         P2 = basix.ufl.element("Lagrange", cell, 2, shape=(2,))
@@ -179,9 +178,6 @@ class ContactPathMotion:
 
     def _extend(self, idx, vals, case: str) -> np.ndarray:
         """The extension's full vector (owned and ghost entries) for the surface values."""
-        from .fe import PETSc
-        from .nonlinear import ConvergenceError
-
         L, y = self._L, self._y
         with L.localForm() as lf:
             lf.set(0.0)

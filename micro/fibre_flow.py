@@ -30,13 +30,10 @@ from .mesh import CellMesh
 from .nonlinear import ConvergenceError, NewtonOps, newton
 from .stokes import MeltForms, SolveInfo
 
+import dolfinx.la  # noqa: E402  (after the guarded import of micro.fe)
+import ufl  # noqa: E402
+from dolfinx import fem  # noqa: E402
 from dolfinx.fem import petsc as fem_petsc  # noqa: E402
-
-
-def dolfinx_la():
-    import dolfinx.la
-
-    return dolfinx.la
 
 __all__ = ["FibreFlowSolver", "FORCE_UNIT", "LinearBasis"]
 
@@ -265,7 +262,7 @@ class FibreFlowSolver:
     def _dt_key(self):
         if not self.forms.modes:
             return None
-        return float(self.forms._eta_eff.value)
+        return self.forms.eta_step
 
     def _newton(self, case: str, t0: float) -> SolveInfo:
         fm = self.forms
@@ -473,7 +470,7 @@ class FibreFlowSolver:
         now = time.perf_counter()
         stamps += [("right-hand sides", now - t_solve - t_post), ("multiple-RHS solve", now - t_post)]
         stamps.append(("forces and pressures per column", time.perf_counter()))
-        eta = fm.eta_ref * (float(fm._eta_eff.value) if fm.modes else 1.0)
+        eta = fm.eta_ref * fm.eta_step
         wall = time.perf_counter() - t0
         self.basis_timings = {name: stamps[i][1] - (stamps[i - 1][1] if i else t0) for i, (name, _) in enumerate(stamps)}
         log.info("linear basis: %d columns, %d dofs in %.2f s (%s)", n_col, self.num_dofs, wall,
@@ -530,13 +527,10 @@ class FibreFlowSolver:
     def _pressure_weights(self) -> np.ndarray:
         """Lumped areas ∫ φ_i dx (µm²) of the owned pressure dofs (periodic copies
         counted separately, so the weights sum to the melt area)."""
-        import ufl
-        from dolfinx import fem
-
         Q, m = self._pressure_dofs()
         q = ufl.TestFunction(Q)
         vec = fem.assemble_vector(fem.form(q * ufl.dx(domain=self.forms.domain)))
-        vec.scatter_reverse(dolfinx_la().InsertMode.add)
+        vec.scatter_reverse(dolfinx.la.InsertMode.add)
         return vec.array[: m.size].copy()
 
     def tangent_resistance(self, active) -> np.ndarray:

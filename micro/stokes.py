@@ -154,6 +154,14 @@ class MeltForms:
         self.stress_forms = [[fem.form(self.stress_hat[i, j] * dx) for j in range(tdim)] for i in range(tdim)]
         self.area = domain.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * dx)), op=MPI.SUM)
 
+    @property
+    def eta_step(self) -> float:
+        """The viscosity of the current step over ``eta_ref`` (dimensionless): for a
+        Maxwell law η_s + Σ b_i η_i of the step's coefficients (1 relaxed, in the viscous
+        limit, for a law whose η_0 is η_s + Σ η_i); 1 for a generalized Newtonian law,
+        whose viscosity the forms evaluate pointwise."""
+        return float(self._eta_eff.value) if self.modes else 1.0
+
     def set_time_step(self, dt: float) -> None:
         """Set the Maxwell step coefficients for a step of ``dt`` (s)."""
         self.set_step(*self.law.step_coefficients(dt))
