@@ -340,7 +340,8 @@ def test_load_ramp_from_rest_is_sub_stepped_and_max_iter_is_honoured():
     """A load rising from zero in one output step: the predictor's end speed sets the
     sub-steps (it was one 48 % sub-step with a 13 % area loss); Newton stops at max_iter;
     a polygon gmsh cannot mesh is an error naming the polygon."""
-    from macro.fe_squeeze import FEConvergenceError, _mesh_quarter, fe_squeeze, fe_squeeze_under_load
+    from macro.fe_squeeze import FEConvergenceError, fe_squeeze, fe_squeeze_under_load
+    from macro.fe_surface import mesh_quarter
     from macro.laws import LawError, Newtonian, PowerLaw
     from micro.fe import MPI
 
@@ -353,7 +354,7 @@ def test_load_ramp_from_rest_is_sub_stepped_and_max_iter_is_honoured():
         fe_squeeze(PowerLaw(1e3, 0.3), H, 4 * H, 1e-3, mesh_size=0.5, max_iter=0)
     crossing = np.array([[1.0, 0.0], [-0.5, 0.2], [1.0, 0.5]])  # through the symmetry axis
     with pytest.raises(FEConvergenceError, match="free surface from"):
-        _mesh_quarter(MPI.COMM_WORLD, crossing, 0.5, 0.2, 0.05)
+        mesh_quarter(MPI.COMM_WORLD, crossing, 0.5, 0.2, 0.05)
 
 
 def test_a_field_file_that_cannot_be_written_is_a_write_error_naming_it(tmp_path):
