@@ -467,7 +467,7 @@ def preflight(scene: Scene, comm=None) -> None:
                      f"{c['n_steps']}", window_bytes(n, c["n_steps"], _surface(c) is not None), comm=comm,
                      error=SceneError)
     if scene.has("fe"):
-        from .fe_squeeze import history_bytes
+        from .fe_records import history_bytes  # plain data: the check imports no DOLFINx
 
         c = scene["fe"]
         check_memory(f"{scene.source}: [fe] n_steps = {c['n_steps']} output steps (the FE squeeze history)",
