@@ -81,7 +81,9 @@ def series_xdmf(steps: list) -> str:
 
 
 def write_fields(out_dir, index, t, sol: Solve, L, law_exact, series: list | None = None) -> list:
-    """One field file per saved step (the mesh changes every step): velocity (m/s) and
+    """The fields of the solve ``sol`` as step ``index`` at time ``t`` (s) in ``out_dir``.
+
+    One field file per saved step (the mesh changes every step): velocity (m/s) and
     pressure (Pa) as P1 point data, γ̇ (1/s) and the yielded indicator as cell data
     (DG0), on coordinates in m, in ``fe_squeeze_NNNN.xdmf`` + ``.h5`` (one grid; the
     HDF5 root has the step's ``time_s`` and ``step``), then the time series of the

@@ -135,7 +135,10 @@ class QuarterProblem:
         self.eta.x.array[:] = eta / eta_ref
         self.c.x.array[:] = (dtau - eta) / g ** 2 * rate_scale ** 2 / eta_ref
 
+    # --- the Newton operations (micro.nonlinear.NewtonOps), scaled units -------------
     def residual(self) -> float:
+        """Assemble the residual R at the current state (Dirichlet rows: state − data);
+        returns its norm."""
         with self.b.localForm() as bl:
             bl.set(0.0)
         fem_petsc.assemble_vector(self.b, self.R)
@@ -144,21 +147,25 @@ class QuarterProblem:
         return self.b.norm()
 
     def factorise(self):
+        """Assemble the tangent J at the current state and factorise it (MUMPS)."""
         self.A.zeroEntries()
         fem_petsc.assemble_matrix(self.A, self.J, bcs=self.bcs)
         self.A.assemble()
         self.ksp.setOperators(self.A)
 
     def direction(self, case):
+        """The Newton update J⁻¹R into ``dx``; a failed factorisation names ``case``."""
         self.ksp.solve(self.b, self.dx)
         if self.ksp.getConvergedReason() < 0:
             raise FEConvergenceError(f"{case}: linear solve failed (PETSc reason {self.ksp.getConvergedReason()})")
 
     def update(self, alpha):
+        """state −= alpha × update."""
         self.w.x.petsc_vec.axpy(-alpha, self.dx)
         self.w.x.scatter_forward()
 
     def apply_bcs(self):
+        """Impose the symmetry and wall velocities on the state."""
         for bc in self.bcs:
             bc.set(self.w.x.array)
         self.w.x.scatter_forward()
@@ -182,6 +189,7 @@ class QuarterProblem:
         return self._ref_residual
 
     def dissipation_hat(self) -> float:
+        """∫ 2η̂ D:D − 2∫ p̂ div u over the quarter (scaled): the dissipation over η_ref V²."""
         return self.comm.allreduce(fem.assemble_scalar(self.diss))
 
     # --- point evaluation, gathered over the ranks ---------------------------------
@@ -249,5 +257,6 @@ class QuarterProblem:
         return g, frac, gmax
 
     def destroy(self):
+        """Free the PETSc objects (the solver, the matrix, the vectors)."""
         for o in (self.ksp, self.A, self.b, self.dx):
             o.destroy()
