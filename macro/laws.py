@@ -1,4 +1,13 @@
-"""Shear laws for the process models: τ(γ̇) of the tape in transverse shear.
+"""Shear laws (tape scale): τ(γ̇) of the tape in transverse shear, for the process models.
+
+Not to be confused with the melt laws (fibre scale) of :mod:`micro.melt`: those are
+the PEEK matrix between the fibres, η(γ̇) with memory (Maxwell modes), an extensional
+face and UFL forms for the FE melt solver; these are the homogenised tape, fibres and
+melt together, with a yield stress and the inverse γ̇(τ) the thin film integrates.
+A Newtonian or Cross law exists at both scales and means a different material at
+each, so the two families stay apart (docs/macro.md, "Two families of laws"); where one
+file uses both, it names the modules: ``from micro import melt`` and
+``from macro import laws as shear``.
 
 One interface (:class:`ShearLaw`) for what a squeeze-flow solver needs:
 
@@ -15,7 +24,9 @@ Laws: :class:`Newtonian`, :class:`PowerLaw`, :class:`Bingham`,
 :class:`HerschelBulkley` (with :meth:`HerschelBulkley.fit` to a table), :class:`Cross`, and
 :class:`TableLaw`, the paper's recommendation built from a rheology table of
 :mod:`micro.table`: the yield branch τ = τ_y,max below the transition rate, the viscous
-RVE branch above, interpolated monotonically in log-log.
+RVE branch above, interpolated monotonically in log-log. The table derives that law's
+points itself (:meth:`micro.table.RheologyTable.process_law`); :class:`TableLaw` turns
+them into a function of the rate.
 
 Units: SI (Pa, Pa·s, 1/s).
 """
@@ -31,6 +42,7 @@ import numpy as np
 
 from micro.checks import positive, rates_array
 from micro.errors import InputError
+from micro.table import RheologyTable
 
 __all__ = ["ShearLaw", "Newtonian", "PowerLaw", "Bingham", "HerschelBulkley", "Cross", "TableLaw", "LawError",
            "Regularised"]
@@ -337,21 +349,19 @@ class TableLaw(ShearLaw):
     @classmethod
     def from_table(cls, table, *, sigma: float = 0.0, extrapolate: str = "power-law") -> "TableLaw":
         """From a :class:`micro.table.RheologyTable` (or the path of its HDF5 file):
-        the viscous branch η_RVE (10^mean log η, shifted by ``sigma`` standard
-        deviations of the arrangement spread: ±1 for the paper's error bars) at and
-        above the transition, τ_y,max below it."""
-        from micro.table import RheologyTable
-
+        the table's process law (:meth:`micro.table.RheologyTable.process_law`, where
+        the table becomes a law): the viscous branch η_RVE (10^mean log η, shifted by
+        ``sigma`` standard deviations of the arrangement spread: ±1 for the paper's
+        error bars, its stress made non-decreasing) at and above the transition,
+        τ_y,max below it."""
         if not isinstance(table, RheologyTable):
             table = RheologyTable.load(table)
-        g = table.gamma_dot
-        tau = 10.0 ** (table.log_eta_mean + sigma * table.log_eta_std) * g
-        tau = np.maximum.accumulate(tau)  # the spread can dent the curve: keep it monotone, as the law must be
-        ty, ry = table.tau_y_max, table.rate_y_max
-        if math.isfinite(ty) and math.isfinite(ry):
-            ty = float(10.0 ** np.interp(np.log10(ry), np.log10(g), np.log10(tau)))  # shifted with the branch
-            return cls(g, tau, tau_y=ty, rate_y=ry, extrapolate=extrapolate, source=f"table, sigma={sigma:+g}")
-        return cls(g, tau, extrapolate=extrapolate, source=f"table (no yield: f_move never reached), sigma={sigma:+g}")
+        p = table.process_law(sigma)
+        if p.has_yield:
+            return cls(p.gamma_dot, p.tau, tau_y=p.tau_y, rate_y=p.rate_y, extrapolate=extrapolate,
+                       source=f"table, sigma={sigma:+g}")
+        return cls(p.gamma_dot, p.tau, extrapolate=extrapolate,
+                   source=f"table (no yield: f_move never reached), sigma={sigma:+g}")
 
     def _visc(self, gd):
         lg = np.log(gd)

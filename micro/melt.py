@@ -1,6 +1,12 @@
-"""Constitutive laws of the PEEK melt.
+"""Melt laws (fibre scale): constitutive laws of the PEEK melt between the fibres.
 
-Two families behind one interface (:class:`MeltLaw`):
+Not to be confused with the shear laws (tape scale) of :mod:`macro.laws`, τ(γ̇) of
+the homogenised tape for the process models: a Newtonian or Cross law exists in both
+and means a different material in each (the melt here, the tape there). Where one file
+uses both, it names the modules: ``from micro import melt`` and
+``from macro import laws as shear``.
+
+Two kinds behind one interface (:class:`MeltLaw`):
 
 * generalized Newtonian laws (:class:`Cross`, :class:`CarreauYasuda`): the viscosity is
   a function of the current rate of deformation only;

@@ -10,8 +10,11 @@ From one RVE sweep per fibre arrangement (same rates, springs on):
   the paper's 42 of 44), interpolated linearly in f_move against log γ̇ between the two
   bracketing rates; ``tau_y_max`` = τ_RVE there (interpolated log-log); η_y,max(γ̇) =
   τ_y,max/γ̇, the homogenised viscosity when every fibre moves.
-* the law the paper recommends for process models: η_y,max below ``rate_y_max``, the
-  viscous RVE branch η_RVE above (continuous there by construction).
+* the law the paper recommends for process models (:meth:`RheologyTable.process_law`,
+  :class:`ProcessLawPoints`): η_y,max below ``rate_y_max``, the viscous RVE branch
+  η_RVE above (continuous there by construction). This is the one place the table
+  becomes a law: ``tau_y_max``, ``eta_law`` and the tape-scale shear law built from a
+  table (:meth:`macro.laws.TableLaw.from_table`) all take it from here.
 
 Plain data: reading a table needs h5py and numpy only (no DOLFINx), so ``macro`` runs
 where the micro solvers are not installed. Units: 1/s, Pa, Pa·s.
@@ -27,7 +30,7 @@ import numpy as np
 
 from .errors import InputError, MissingFileError
 
-__all__ = ["RheologyTable", "TableError"]
+__all__ = ["ProcessLawPoints", "RheologyTable", "TableError"]
 
 KIND = "cfpeek.rheology_table"
 F_MOVE_ALL = 0.955
@@ -58,6 +61,45 @@ def _floats(v, name: str) -> np.ndarray:
         return np.asarray(v, dtype=float)
     except (TypeError, ValueError) as e:
         raise TableError(f"{name} must be numbers ({e})") from None
+
+
+@dataclass(frozen=True)
+class ProcessLawPoints:
+    """The process law of a table at the table's rates: the paper's recommendation
+    (sec. 3.3) as plain data, made by :meth:`RheologyTable.process_law`.
+
+    Attributes (n = the table's rates):
+        gamma_dot: (n,) rates, 1/s.
+        eta: (n,) the viscous branch η_RVE = 10^(mean + σ·std of log10 η_RVE), Pa·s,
+            lifted where the mean stress dips (there η = τ/γ̇ of the lifted stress).
+        tau: (n,) its stress η γ̇, Pa, made non-decreasing (a running maximum: the
+            spread over the arrangements can dent the curve, a law cannot fall).
+        tau_y: τ_y,max, Pa: that stress at ``rate_y`` (log-log interpolation); NaN when
+            f_move never reaches f_move_all.
+        rate_y: γ̇_t = the table's ``rate_y_max``, 1/s (NaN likewise).
+        sigma: the shift of the branch in standard deviations of the arrangements'
+            spread (0 the mean, ±1 the paper's error bars).
+    """
+
+    gamma_dot: np.ndarray
+    eta: np.ndarray
+    tau: np.ndarray
+    tau_y: float
+    rate_y: float
+    sigma: float = 0.0
+
+    @property
+    def has_yield(self) -> bool:
+        """True if the table reaches f_move_all: a yield branch τ = τ_y below γ̇_t."""
+        return math.isfinite(self.tau_y) and math.isfinite(self.rate_y)
+
+    @property
+    def eta_law(self) -> np.ndarray:
+        """The law's viscosity at the table's rates (Pa·s): η_y,max = τ_y/γ̇ below γ̇_t,
+        the viscous branch at and above it (the branch alone without a yield)."""
+        if not self.has_yield:
+            return self.eta.copy()
+        return np.where(self.gamma_dot < self.rate_y, self.tau_y / self.gamma_dot, self.eta)
 
 
 @dataclass
@@ -258,14 +300,27 @@ class RheologyTable:
         t = (self.f_move_all - f[j - 1]) / (f[j] - f[j - 1])
         return float(10.0 ** (lo + t * (hi - lo)))
 
+    def process_law(self, sigma: float = 0.0) -> ProcessLawPoints:
+        """The law the paper recommends for process models, at the table's rates: the
+        viscous branch η_RVE (10^mean log10 η_RVE, shifted by ``sigma`` standard
+        deviations of the arrangements' spread: ±1 for the paper's error bars), its
+        stress made non-decreasing, and τ_y,max = that stress at γ̇_t = ``rate_y_max``
+        (log-log), the yield branch below γ̇_t. Units: 1/s, Pa·s, Pa."""
+        g = self.gamma_dot
+        eta = 10.0 ** (self.log_eta_mean + sigma * self.log_eta_std)
+        raw = eta * g
+        tau = np.maximum.accumulate(raw)  # the spread can dent the curve: keep it monotone, as the law must be
+        eta = np.where(tau > raw, tau / g, eta)
+        ry = self.rate_y_max
+        ty = float(10.0 ** np.interp(np.log10(ry), np.log10(g), np.log10(tau))) if math.isfinite(ry) else math.nan
+        return ProcessLawPoints(gamma_dot=g, eta=eta, tau=tau, tau_y=ty, rate_y=ry, sigma=float(sigma))
+
     @property
     def tau_y_max(self) -> float:
-        """τ_RVE at rate_y_max (log-log interpolation), Pa; NaN if f_move never reaches
+        """τ_RVE at rate_y_max (log-log interpolation), Pa: the yield stress of the
+        process law (:meth:`process_law`, the mean branch); NaN if f_move never reaches
         f_move_all."""
-        r = self.rate_y_max
-        if not math.isfinite(r):
-            return float("nan")
-        return float(10.0 ** np.interp(np.log10(r), np.log10(self.gamma_dot), np.log10(self.tau_RVE)))
+        return self.process_law().tau_y
 
     @property
     def eta_y_max(self) -> np.ndarray:
@@ -274,11 +329,9 @@ class RheologyTable:
 
     @property
     def eta_law(self) -> np.ndarray:
-        """The process law at the table's rates: η_y,max below rate_y_max, η_RVE above."""
-        r = self.rate_y_max
-        if not math.isfinite(r):
-            return self.eta_RVE.copy()
-        return np.where(self.gamma_dot < r, self.eta_y_max, self.eta_RVE)
+        """The process law at the table's rates (Pa·s): η_y,max below rate_y_max, η_RVE
+        above (:meth:`process_law`, the mean branch)."""
+        return self.process_law().eta_law
 
     def summary(self) -> dict:
         """The headline numbers (plain floats)."""
@@ -303,7 +356,9 @@ class RheologyTable:
             h.attrs["provenance"] = json.dumps(self.provenance, default=str)
             h.attrs["rules"] = ("tau_y: tau_RVE where mean R_f >= R_f_yield; rate_y_max: first rate where mean "
                                 "f_move reaches f_move_all, linear in f_move against log10 rate; tau_y_max: "
-                                "tau_RVE there, log-log; eta_law: tau_y_max/rate below rate_y_max, eta_RVE above")
+                                "tau_RVE there, log-log, on tau_RVE made non-decreasing; eta_law: tau_y_max/rate below "
+                                "rate_y_max, eta_RVE above (tau/rate of that non-decreasing tau_RVE where the mean "
+                                "dips)")
             for k in self.ARRAYS:
                 ds = h.create_dataset(k, data=np.asarray(getattr(self, k)))
                 ds.attrs["unit"] = self.UNITS[k]
