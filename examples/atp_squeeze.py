@@ -36,7 +36,7 @@ from macro.laws import Newtonian, TableLaw
 from macro.plots import plot_process_window, plot_roller_pass
 from macro.process_window import pass_at, process_window
 from macro.roller import CompliantRoller, RigidRoller, Tape, roller_pass
-from macro.thin_film import squeeze_under_gap
+from macro.thin_film import FlowCurve, squeeze_under_gap
 from micro.io import write_json
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -52,6 +52,7 @@ t_start = time.perf_counter()
 table_law = TableLaw.from_table(args.table)
 eta_N = float(table_law.eta(np.array([100.0]))[0])
 laws = {"table law": table_law, "Newtonian": Newtonian(eta_N)}
+curves = {lname: FlowCurve(law) for lname, law in laws.items()}  # a law's flow curve, built once for every stage
 surface = RectangularSurface(a0=5e-6, b0=20e-6, w0=20e-6)
 tapes = {"6.35 mm": Tape(0.14e-3, 6.35e-3), "12.7 mm": Tape(0.14e-3, 12.7e-3)}
 summary = {"table": str(args.table), "tau_y_Pa": table_law.tau_y, "rate_y_1_per_s": table_law.rate_y,
@@ -66,10 +67,11 @@ passes = {}
 for tname, tape in tapes.items():
     rows = {}
     for lname, law in laws.items():
-        r = pass_at(law, tape, args.pressure, args.speed, surface=surface, n_steps=60)
+        r = pass_at(law, tape, args.pressure, args.speed, surface=surface, n_steps=60, curve=curves[lname])
         sq, ic = r["squeeze"], r["contact"]
         rp = roller_pass(RigidRoller(gap=0.9 * tape.thickness), tape, args.speed)
-        rig = squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=60, gap_rate=rp.gap_rate)
+        rig = squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=60, gap_rate=rp.gap_rate,
+                                curve=curves[lname])
         row = {"sigma_y_Pa": law.tau_y * tape.half_width / tape.thickness,
                "thickness_reduction": float(1 - sq.h[-1] / sq.h[0]), "spreading": float(sq.W[-1] / sq.W[0] - 1),
                "peak_wall_rate_1_per_s": float(sq.gamma_dot_max.max()), "D_ic": ic.final,
@@ -88,7 +90,8 @@ for tname, tape in tapes.items():
 tape = tapes["6.35 mm"]
 summary["critical_speed_m_per_s"] = {}
 for lname, law in laws.items():  # the highest speed at which one pass still brings D_ic to 1
-    U = critical_speed(law, surface, lambda U: roller_pass(CompliantRoller(pressure=args.pressure), tape, U))
+    U = critical_speed(law, surface, lambda U: roller_pass(CompliantRoller(pressure=args.pressure), tape, U),
+                       curve=curves[lname])
     summary["critical_speed_m_per_s"][lname] = U
     print(f"\n{lname}: D_ic reaches 1 in one pass at {args.pressure / 1e3:g} kPa up to "
           + ("no speed" if U is None else f"{U:.4g} m/s"))
@@ -96,7 +99,8 @@ n = 4 if args.quick else 10
 speeds, pressures = np.logspace(-2, 0, n), np.logspace(5, np.log10(7.5e5), n)
 wins = {}
 for lname, law in laws.items():
-    wins[lname] = process_window(law, tape, speeds, pressures, surface=surface, find_required=True)
+    wins[lname] = process_window(law, tape, speeds, pressures, surface=surface, find_required=True,
+                                 curve=curves[lname])
     print(f"\nwindow ({lname}, {n} x {n} in {wins[lname].wall_s:.2f} s): pressure for D_ic = 1 by speed")
     for U, p in zip(speeds, wins[lname].required_pressure):
         print(f"   U = {U:7.4f} m/s: {'beyond the Hertz range of this roller' if not np.isfinite(p) else f'{p / 1e3:8.1f} kPa'}")

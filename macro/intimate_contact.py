@@ -49,7 +49,7 @@ import numpy as np
 from ._util import log_bisect
 from ._util import positive as _pos
 from .laws import LawError, ShearLaw
-from .thin_film import STEP_BYTES, FlowCurve, _bar, _march
+from .thin_film import STEP_BYTES, FlowCurve, _bar, _march, flow_curve
 
 log = logging.getLogger(__name__)
 
@@ -198,7 +198,7 @@ def intimate_contact(law: ShearLaw, surface: RectangularSurface | CantorSurface,
     slow run (:mod:`micro.progress`)."""
     t_end = _pos("t_end", t_end)
     n_steps = _contact_steps(n_steps)
-    curve = curve or FlowCurve(law)
+    curve = flow_curve(law, curve)
     grid = np.linspace(0.0, t_end, n_steps + 1)
     with _bar(n_steps, "intimate contact", progress) as bar:
         return _contact(law, surface, pressure, t_end, n_steps, curve, max_change, grid, bar)
@@ -280,18 +280,19 @@ def _search_passes(lo: float, hi: float, rtol: float) -> int:
 
 
 def critical_speed(law: ShearLaw, surface, make_pass, *, lo: float = 1e-5, hi: float = 10.0, rtol: float = 1e-3,
-                   n_steps: int = 60, progress: bool = True) -> float | None:
+                   n_steps: int = 60, curve: FlowCurve | None = None, progress: bool = True) -> float | None:
     """The highest placement speed (m/s) at which D_ic still reaches 1 under the roller:
     ``make_pass(U)`` returns the :class:`~macro.roller.RollerPass` at speed U. D_ic at
     the end of the pass falls as U grows (less time under the roller), so the speed is
     found by bisection in log U between ``lo`` and ``hi`` to ``rtol``. None if D_ic does
     not reach 1 even at ``lo`` (a yield stress or too low a pressure); ``hi`` if it
-    reaches 1 even there. ``progress``: a bar over the passes of the search
-    (:mod:`micro.progress`)."""
+    reaches 1 even there. ``curve``: the law's :class:`~macro.thin_film.FlowCurve` if
+    the caller built it already (else built here). ``progress``: a bar over the passes
+    of the search (:mod:`micro.progress`)."""
     if not (0 < _pos("lo", lo) < _pos("hi", hi)):
         raise LawError(f"the speed bracket needs 0 < lo < hi, got lo = {lo!r}, hi = {hi!r} m/s")
     n_steps = _contact_steps(n_steps)
-    curve = FlowCurve(law)
+    curve = flow_curve(law, curve)
     with _bar(_search_passes(lo, hi, rtol), "critical speed", progress, "pass") as bar:
         def full(U):
             rp = make_pass(U)

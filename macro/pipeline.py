@@ -37,9 +37,17 @@ from pathlib import Path
 
 import numpy as np
 
+from micro import melt  # melt laws (fibre scale): the PEEK matrix of the micro experiments
 from micro.collective import on_rank0 as _on_rank0
+from micro.table import RheologyTable, TableError
 
+from . import laws as shear  # shear laws (tape scale): the tape of the process models
+from .data import shipped_table
+from .intimate_contact import CantorSurface, RectangularSurface, critical_speed
+from .process_window import pass_at, process_window
+from .roller import CompliantRoller, RigidRoller, Tape, roller_pass
 from .scene import Scene, SceneError, expand_rates, load_scene
+from .thin_film import FlowCurve, squeeze_under_gap
 
 __all__ = ["RunResult", "run_scene", "default_cache_dir", "preflight"]
 
@@ -135,12 +143,12 @@ def _figure(files: list, missing: dict | None, name: str, draw) -> None:
 # --- stages ------------------------------------------------------------------------------
 
 def _melt_law(scene: Scene):
+    """The melt law (fibre scale, :mod:`micro.melt`) of the scene's [melt], and what it is."""
     from micro.calibration import fit, peek_380C
-    from micro.melt import Newtonian
 
     m = scene["melt"]
     if m["law"] == "newtonian":
-        return Newtonian(m["eta"]), {"law": "newtonian", "eta_Pa_s": m["eta"]}
+        return melt.Newtonian(m["eta"]), {"law": "newtonian", "eta_Pa_s": m["eta"]}
     if m["data"] is not None:
         p = Path(m["data"])
         if not p.is_file():
@@ -272,14 +280,10 @@ def _rve(scene: Scene, law, cache: Path, comm, progress: bool):
 
 
 def _table(scene: Scene, runs):
-    from micro.table import RheologyTable, TableError
-
     src = scene["table"]["source"]
     if src == "rve":
         return RheologyTable.from_results(runs), "computed from [rve]"
     if src == "shipped":
-        from .data import shipped_table
-
         return RheologyTable.load(shipped_table()), "shipped (macro/data/rve_paper_table.h5)"
     p = Path(src)
     if not p.is_file():
@@ -291,8 +295,6 @@ def _table(scene: Scene, runs):
 
 
 def _surface(c):
-    from .intimate_contact import CantorSurface, RectangularSurface
-
     s = c["surface"]
     if s["kind"] == "rectangular":
         return RectangularSurface(a0=s["a0"], b0=s["b0"], w0=s["w0"])
@@ -301,38 +303,37 @@ def _surface(c):
     return None
 
 
-def _laws(scene: Scene, table, stage: str):
-    from .laws import Newtonian, TableLaw
-
-    law = TableLaw.from_table(table, sigma=scene["table"]["sigma"])
+def _laws(scene: Scene, table, stage: str) -> dict:
+    """The shear laws (tape scale, :mod:`macro.laws`) of a process stage, by name: the
+    table law (at the scene's [table] sigma) and, for [process] with ``newtonian``, the
+    Newtonian law of the table law's viscosity at ``newtonian_rate``."""
+    law = shear.TableLaw.from_table(table, sigma=scene["table"]["sigma"])
     laws = {"table law": law}
     if stage == "process" and scene["process"]["newtonian"]:
         rate = scene["process"]["newtonian_rate"]
-        laws["Newtonian"] = Newtonian(float(law.eta(np.array([rate]))[0]))
+        laws["Newtonian"] = shear.Newtonian(float(law.eta(np.array([rate]))[0]))
     return laws
 
 
 def _process(scene: Scene, table, out: Path, missing: dict | None = None, progress: bool = True) -> tuple[dict, list]:
     """The [process] stage; a law or roller that refuses a point is a SceneError naming
     the section. A figure that fails is recorded in ``missing`` (see :func:`_figure`)."""
-    from .laws import LawError
-
     try:
         return _process_stage(scene, table, out, missing, progress)
-    except LawError as e:
+    except shear.LawError as e:
         raise SceneError(f"{scene.source}: [process] {e}") from None
 
 
 def _process_stage(scene: Scene, table, out: Path, missing: dict | None = None,
                    progress: bool = True) -> tuple[dict, list]:
-    from .laws import LawError
-    from .plots import plot_process_window, plot_roller_pass
-    from .process_window import pass_at, process_window
-    from .roller import RigidRoller, Tape, roller_pass
-    from .thin_film import squeeze_under_gap
+    """Every width's passes, the critical speed and the process window of each law; the
+    flow curve of a law depends on the law alone, so it is built once here and passed
+    down to every width and stage."""
+    from .plots import plot_process_window, plot_roller_pass  # matplotlib, only for a stage that draws
 
     c = scene["process"]
     laws = _laws(scene, table, "process")
+    curves = {lname: FlowCurve(law) for lname, law in laws.items()}
     surface = _surface(c)
     roller_kw = {k: c["roller"][k] for k in ("radius", "modulus", "profile")}
     if c["roller"]["contact_length"] is not None:
@@ -345,13 +346,13 @@ def _process_stage(scene: Scene, table, out: Path, missing: dict | None = None,
         for lname, law in laws.items():
             try:
                 r = pass_at(law, tape, c["pressure"], c["speed"], surface=surface, roller_kw=roller_kw,
-                            n_steps=c["n_steps"], progress=progress)
+                            n_steps=c["n_steps"], curve=curves[lname], progress=progress)
                 rp = roller_pass(RigidRoller(gap=(1 - c["rigid_gap_reduction"]) * tape.thickness,
                                              radius=c["roller"]["radius"]), tape, c["speed"])
                 rig = squeeze_under_gap(law, rp.gap, tape.half_width, rp.t_end, n_steps=c["n_steps"],
-                                        gap_rate=rp.gap_rate, progress=progress)
-            except LawError as e:
-                raise LawError(f"the {tname} tape with the {lname}: {e}") from None
+                                        gap_rate=rp.gap_rate, curve=curves[lname], progress=progress)
+            except shear.LawError as e:
+                raise shear.LawError(f"the {tname} tape with the {lname}: {e}") from None
             sq, ic = r["squeeze"], r["contact"]
             rows[tname][lname] = {
                 "sigma_y_Pa": law.tau_y * tape.half_width / tape.thickness,
@@ -366,18 +367,16 @@ def _process_stage(scene: Scene, table, out: Path, missing: dict | None = None,
     tape = Tape(c["thickness"], c["widths"][0])
     critical = {}
     if surface is not None:  # the highest speed at which one pass at the scene's pressure still gives D_ic = 1
-        from .intimate_contact import critical_speed
-        from .roller import CompliantRoller
-
         for lname, law in laws.items():
             critical[lname] = critical_speed(
                 law, surface, lambda U: roller_pass(CompliantRoller(pressure=c["pressure"], **roller_kw), tape, U),
-                n_steps=c["n_steps"], progress=progress)
+                n_steps=c["n_steps"], curve=curves[lname], progress=progress)
     speeds, pressures = expand_rates(c["speeds"]), expand_rates(c["pressures"])
     windows = {}
     for lname, law in laws.items():
         windows[lname] = process_window(law, tape, speeds, pressures, surface=surface, roller_kw=roller_kw,
-                                        n_steps=c["n_steps"], find_required=surface is not None, progress=progress)
+                                        n_steps=c["n_steps"], find_required=surface is not None,
+                                        curve=curves[lname], progress=progress)
         p = windows[lname].save(out / f"window_{lname.split()[0].lower()}.h5")
         files.append(p)
     _figure(files, missing, "window.png",

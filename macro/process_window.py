@@ -35,7 +35,7 @@ from ._util import log_bisect
 from .intimate_contact import CONTACT_STEP_BYTES, CantorSurface, RectangularSurface, _search_passes, intimate_contact
 from .laws import LawError, ShearLaw
 from .roller import CompliantRoller, Tape, roller_pass
-from .thin_film import STEP_BYTES, FlowCurve, _bar, squeeze_under_pressure
+from .thin_film import STEP_BYTES, FlowCurve, _bar, flow_curve, squeeze_under_pressure
 
 __all__ = ["ProcessWindow", "process_window", "required_pressure", "pass_at", "window_bytes", "POINT_BYTES"]
 
@@ -136,7 +136,7 @@ def pass_at(law: ShearLaw, tape: Tape, pressure: float, speed: float, *, surface
     """One compliant-roller pass at mean pressure ``pressure`` (Pa) and speed ``speed``
     (m/s): the squeeze history and, with a ``surface``, the contact history (a bar each
     when they are slow, with ``progress``)."""
-    curve = curve or FlowCurve(law)
+    curve = flow_curve(law, curve)
     rp = roller_pass(_roller(pressure, roller_kw or {}), tape, speed)
     sq = squeeze_under_pressure(law, tape.thickness, tape.half_width, rp.pressure, rp.t_end, n_steps=n_steps,
                                 curve=curve, progress=progress)
@@ -148,12 +148,14 @@ def pass_at(law: ShearLaw, tape: Tape, pressure: float, speed: float, *, surface
 def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
                    surface: RectangularSurface | CantorSurface | None = None, roller_kw: dict | None = None,
                    n_steps: int = 40, find_required: bool = False, p_max: float | None = None,
-                   progress: bool = True) -> ProcessWindow:
+                   curve: FlowCurve | None = None, progress: bool = True) -> ProcessWindow:
     """The window over ``pressures`` (Pa) × ``speeds`` (m/s) for ``tape`` under a
     compliant roller (``roller_kw``: radius, modulus, contact_length, profile of
     :class:`~macro.roller.CompliantRoller`), each pass on ``n_steps`` output steps.
     With ``find_required`` (and a surface), also the least pressure for D_ic = 1 at
     each speed, searched up to ``p_max`` (Pa; see :func:`required_pressure`).
+    ``curve``: the law's :class:`~macro.thin_film.FlowCurve` if the caller built it
+    already (it depends on the law alone), else built here; every pass shares it.
 
     A window whose arrays cannot fit in memory (:func:`window_bytes`) is refused
     (LawError, with the GB it needs) before anything is computed. ``progress``: a bar
@@ -177,7 +179,7 @@ def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
     check_memory(f"a process window of {shape[0]} pressures × {shape[1]} speeds = {n_points} points with "
                  f"n_steps = {n_steps}", window_bytes(n_points, n_steps, surface is not None), error=LawError)
     roller_kw = dict(roller_kw or {})
-    curve = FlowCurve(law)
+    curve = flow_curve(law, curve)
     out = {k: np.zeros(shape) for k in _FIELDS}
     h0, W0 = tape.thickness, tape.half_width
     p_ok = CompliantRoller(pressure=1.0, **roller_kw).max_pressure
@@ -236,7 +238,7 @@ def required_pressure(law: ShearLaw, tape: Tape, surface, speed: float, *, rolle
     ``p_max`` does not reach full contact; ``p_min`` if that already does (an upper
     bound, then: the least pressure is at most ``p_min``). ``progress``: a bar over the
     passes of the search (:mod:`micro.progress`)."""
-    curve = curve or FlowCurve(law)
+    curve = flow_curve(law, curve)
     roller_kw = dict(roller_kw or {})
     if p_max is None:
         probe = CompliantRoller(pressure=1.0, **roller_kw)

@@ -34,7 +34,8 @@ from micro.resources import check_memory
 
 from .laws import LawError, ShearLaw
 
-__all__ = ["flow_rate", "pressure_gradient", "squeeze", "SqueezeState", "yield_load", "FlowCurve", "SqueezeHistory",
+__all__ = ["flow_rate", "pressure_gradient", "squeeze", "SqueezeState", "yield_load", "FlowCurve", "flow_curve",
+           "SqueezeHistory",
            "squeeze_under_load", "squeeze_under_pressure",
            "squeeze_under_gap", "gap_history", "closing_speed", "march", "STEP_BYTES"]
 
@@ -276,6 +277,18 @@ class FlowCurve:
         return float(2.0 * np.dot(0.5 * W * wg, self.pressure_gradient(V * x, h) * x))
 
 
+def flow_curve(law: ShearLaw, curve: FlowCurve | None = None) -> FlowCurve:
+    """The flow curve of ``law``: ``curve`` when the caller built it already (once per
+    law, passed down to every width and stage of a process run), else built now. A
+    curve of another law is refused (LawError): its stresses would be the wrong ones."""
+    if curve is None:
+        return FlowCurve(law)
+    if curve.law is not law and curve.law != law:
+        raise LawError(f"the flow curve passed in is that of another law ({curve.law.describe()}, not "
+                       f"{law.describe()})")
+    return curve
+
+
 @dataclass
 class SqueezeHistory:
     """h(t), W(t) of a strip squeezed between no-slip walls (per unit depth, SI).
@@ -404,7 +417,7 @@ def squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, 
     W0 = float(_check_positive("W0", W0))
     t_end = float(_check_positive("t_end", t_end))
     n_steps = _check_steps(n_steps)
-    curve = curve or FlowCurve(law)
+    curve = flow_curve(law, curve)
     return march(curve, h0, W0, lambda t, W: load(t), np.linspace(0.0, t_end, n_steps + 1), max_change=max_change,
                  progress=progress)
 
@@ -421,7 +434,7 @@ def squeeze_under_pressure(law: ShearLaw, h0: float, W0: float, pressure, t_end:
     W0 = float(_check_positive("W0", W0))
     t_end = float(_check_positive("t_end", t_end))
     n_steps = _check_steps(n_steps)
-    curve = curve or FlowCurve(law)
+    curve = flow_curve(law, curve)
     return march(curve, h0, W0, lambda t, W: 2.0 * W * pressure(t), np.linspace(0.0, t_end, n_steps + 1),
                  max_change=max_change, progress=progress)
 
@@ -464,7 +477,7 @@ def squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps: i
     W0 = float(_check_positive("W0", W0))
     t_end = float(_check_positive("t_end", t_end))
     n_steps = _check_steps(n_steps)
-    curve = curve or FlowCurve(law)
+    curve = flow_curve(law, curve)
     ts, h, V = gap_history(gap, t_end, n_steps, gap_rate)
     A = W0 * h[0]
     W = A / h

@@ -316,3 +316,30 @@ def test_review_edge_cases_give_clear_errors_or_right_flags():
         assert ic.stalled and ic.final < 1, prof
     hz = process_window(Bingham(2e3, 2000.0), Tape(), [0.1], [0.9 * 2e3 * W / H], roller_kw={"profile": "hertz"})
     assert hz.flow_threshold == pytest.approx(math.pi / 4 * hz.sigma_y) and hz.flows[0, 0]  # the peak exceeds σ_y
+
+
+def test_a_process_run_builds_one_flow_curve_per_law(tmp_path, monkeypatch):
+    """The [process] stage builds the flow curve of each law once and passes it to every
+    width and stage (passes, rigid passes, critical speed, window, required pressure);
+    a curve of another law is refused."""
+    import macro.thin_film as tf
+    from macro.data import shipped_table
+    from macro.pipeline import _process
+    from macro.scene import parse_scene
+    from micro.table import RheologyTable
+
+    built = []
+    init = tf.FlowCurve.__init__
+
+    def counted(self, law, **kw):
+        built.append(law)
+        init(self, law, **kw)
+
+    monkeypatch.setattr(tf.FlowCurve, "__init__", counted)
+    scene = parse_scene('name = "curves"\n[table]\nsource = "shipped"\n[process]\nwidths = [6.35e-3, 12.7e-3]\n'
+                        'speeds = [0.1]\npressures = [1e5]\nn_steps = 4\n[process.surface]\nkind = "rectangular"\n')
+    summary, _ = _process(scene, RheologyTable.load(shipped_table()), tmp_path, {}, progress=False)
+    assert len(built) == 2 and len(summary["passes"]["12.7 mm"]) == 2 and summary["critical_speed_m_per_s"]
+    with pytest.raises(LawError, match="another law"):
+        process_window(Newtonian(1e3), Tape(), [0.1], [1e5], curve=FlowCurve(Newtonian(2e3)))
+    process_window(Newtonian(1e3), Tape(), [0.1], [1e5], curve=FlowCurve(Newtonian(1e3)))  # an equal law is fine
