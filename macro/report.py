@@ -3,11 +3,13 @@ how far each is from the paper and whether it is inside the paper's band (with a
 to the docs that explain a deviation), the assumptions the numbers rest on, the known
 discretisation errors, what was computed and what came from the cache, the run times,
 the ``--set`` overrides and the effective scene (written beside the report as
-``effective_scene.toml``, which ``cfpeek run`` accepts and which reproduces the run).
+``effective_scene.toml`` by :func:`write_effective_scene`, which ``cfpeek run`` accepts
+and which reproduces the run).
 
-The paper's bands are its own wording turned into numbers (:data:`BAND_RULES`): "≈ x"
-is x/1.25 … 1.25 x, a bound is the bound. Units: SI (Pa, Pa·s, 1/s, m) unless a row
-says otherwise; the two-fibre force ratio F_x/(μ_f F_N) is dimensionless.
+The paper's targets, their bands and the judging of a value against them are in
+:mod:`macro.paper_targets`; the effective scene in :mod:`macro.effective_scene`. This
+module writes the report's sections. Units: SI (Pa, Pa·s, 1/s, m) unless a row says
+otherwise; the two-fibre force ratio F_x/(μ_f F_N) is dimensionless.
 
 The report is written on rank 0 after every result file. A section that cannot be
 written says so in the report instead of losing the rest; a figure the pipeline could
@@ -16,102 +18,27 @@ not draw is named with the error (``RunResult.figures_missing``).
 
 from __future__ import annotations
 
-import copy
 import json
 import logging
 import math
 import re
-from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_report", "write_effective_scene", "effective_scene_toml", "melt_description", "PAPER", "Target",
-           "BAND_RULES", "EFFECTIVE_SCENE", "mesh_errors"]
+from micro.io import atomic_path
+from micro.melt import CarreauYasuda, Cross, MultiModeMaxwell, Newtonian  # melt laws (fibre scale)
+
+from .effective_scene import EFFECTIVE_SCENE, effective_scene_toml, write_effective_scene
+from .paper_targets import (BAND_RULES, DOC_MELT_DATA, DOC_RVE_RESULTS, DOC_SURFACE, JUDGED_HEAD, PAPER, PAPER_SETUP,
+                            Target, departures, finite, judge, link)
+from .scene import SCHEMA
+
+__all__ = ["BAND_RULES", "EFFECTIVE_SCENE", "PAPER", "Target", "effective_scene_toml", "melt_description", "mesh_errors",
+           "write_effective_scene", "write_report"]
 
 log = logging.getLogger(__name__)
-
-#: The file name of the effective scene, written beside the report.
-EFFECTIVE_SCENE = "effective_scene.toml"
-
-#: How the paper's wording becomes a band (stated at the foot of every report).
-BAND_RULES = ("Bands: the paper's wording made a number. \"≈ x\" (a value read off a figure or stated "
-              "approximately) is x/1.25 … 1.25 x, cut to [0, 1] for fractions; a bound (\"≤ x\", \"> x\") is the "
-              "bound; \"1 (every fibre)\" is exactly 1. Deviation: ours/paper − 1. Outside the band is not wrong by "
-              "itself: the linked page says why we differ.")
-
-APPROX = 1.25  # "≈ x": x/1.25 … 1.25 x
-
-
-@dataclass(frozen=True)
-class Target:
-    """One of the paper's figures: ``wording`` (the paper's words), ``ref`` (its value,
-    the deviation is measured against it), the band ``lo`` … ``hi`` (same unit) and
-    ``doc`` (the page, from the repository root, that explains a deviation). A
-    ``bound`` (e.g. "> 1000") has no central value: the deviation is shown only
-    outside it, against the bound it crosses."""
-
-    wording: str
-    ref: float
-    lo: float
-    hi: float
-    doc: str
-    bound: bool = False
-
-    def inside(self, v: float) -> bool:
-        return bool(self.lo * (1 - 1e-12) <= v <= self.hi * (1 + 1e-12))
-
-
-def _approx(x: float, doc: str, wording: str | None = None, fraction: bool = False) -> Target:
-    lo, hi = x / APPROX, x * APPROX
-    if fraction:
-        lo, hi = max(lo, 0.0), min(hi, 1.0)
-    return Target(wording or f"≈ {x:g}", x, lo, hi, doc)
-
-
-# The docs that explain where we differ (headings in the repository's docs/).
-DOC_RVE = "docs/rve.md#where-we-differ-from-the-paper-and-why"
-DOC_RVE_RESULTS = "docs/results/rve.md#against-the-paper-seed-0-unless-stated-quasi-steady-springs"
-DOC_TWO_FIBRE = "docs/two_fibre.md#where-we-differ-from-the-paper-and-why"
-DOC_TWO_FIBRE_RESULTS = "docs/results/two_fibre.md#against-the-paper-sec-31-fig-6-7"
-DOC_MELT_RESULTS = "docs/results/melt.md#fig-3-figures-fe-single-element-tests-against-the-paper"
-DOC_MELT_DATA = "docs/melt.md#the-shipped-peek-380-c-data-are-a-reconstruction"
-DOC_SIGMA_Y = "docs/macro.md#a-first-number-for-the-process"
-DOC_WINDOW = "docs/macro.md#the-process-window-macroprocess_windowpy"
-DOC_SURFACE = "docs/macro.md#intimate-contact-macrointimate_contactpy"
-DOC_FE = "docs/results/fe_squeeze.md"
-
-# The paper's figures (Deignan, Figiel & McCarthy 2018; PAPER-TARGETS.md of the reference folder).
-PAPER = {
-    "two_fibre_F_x_ratio": {
-        0.001: _approx(1.0, DOC_TWO_FIBRE_RESULTS, "≈ 1 (virtually friction-only)"),
-        0.01: _approx(1.0, DOC_TWO_FIBRE_RESULTS, "≈ 1 (virtually friction-only)"),
-        0.1: _approx(2.0, DOC_TWO_FIBRE_RESULTS, "≈ 2 (about double)"),
-        1000.0: Target("> 1000 (over three orders of magnitude)", 1000.0, 1000.0, math.inf, DOC_TWO_FIBRE,
-                       bound=True),
-    },
-    "two_fibre_no_polymer": Target("1 (friction only: F_x = μ_f F_N)", 1.0, 0.99, 1.01, DOC_TWO_FIBRE_RESULTS),
-    "f_move": {
-        0.001: Target("≤ 0.25 (below 0.01 1/s)", 0.25, 0.0, 0.25, DOC_RVE, bound=True),
-        0.01: _approx(0.25, DOC_RVE, "≈ 0.25 (≤ 0.25 below)", fraction=True),
-        0.5: _approx(0.63, DOC_RVE, "≈ 0.63", fraction=True),
-        4.0: _approx(0.955, DOC_RVE, "≈ 0.955 (42 of 44, by 2-4 1/s)", fraction=True),
-        100.0: Target("1 (every fibre)", 1.0, 1.0, 1.0, DOC_RVE),
-    },
-    "R_f": {
-        0.5: _approx(1.0, DOC_RVE, "≈ 1"),
-        100.0: _approx(0.025, DOC_RVE, "≈ 0.025"),
-    },
-    "tau_at_100": _approx(5e5, DOC_RVE, "≈ 5·10⁵ Pa"),
-    "eta_ratio": _approx(10.0, DOC_RVE, "≈ 10 (an order of magnitude above the melt, 4-100 1/s)"),
-    "rate_y_max": _approx(4.0, DOC_RVE, "≈ 4 1/s (f_move reaches 0.955 at γ̇₃)"),
-    "sigma_y": _approx(225e3, DOC_SIGMA_Y, "≈ 225 kPa seen in compression tests (width not stated)"),
-    "rates_under_roller": _approx(2500.0, DOC_WINDOW, "up to ≈ 2500 1/s (the paper's ref. [27])"),
-    "melt_plateau": _approx(421.0, DOC_MELT_RESULTS, "≈ 421 Pa·s"),
-    "melt_newtonian_limit": _approx(10.0, DOC_MELT_RESULTS, "≈ 10 1/s"),
-    "melt_extensional": _approx(1672.0, DOC_MELT_RESULTS, "≈ 1672 Pa·s"),
-    "melt_trouton": Target("3.97 (theory 4)", 4.0, 3.97, 4.03, DOC_MELT_RESULTS),
-}
 
 
 # --- helpers ----------------------------------------------------------------------------------
@@ -122,84 +49,14 @@ def _nearest(g, x):
     return i if abs(math.log(g[i] / x)) < 1e-6 else None
 
 
-def _finite(v) -> bool:
-    return v is not None and isinstance(v, (int, float, np.floating, np.integer)) and math.isfinite(float(v))
-
-
 def _fmt(v, f="{:.4g}"):
-    if not _finite(v):
+    if not finite(v):
         return "–"
     return f.format(v)
 
 
-def _docs_root() -> Path | None:
-    """The repository's docs/ folder when the package runs from a checkout (editable
-    install), else None: the links are then given as paths in the cfpeek source."""
-    d = Path(__file__).resolve().parents[1] / "docs"
-    return d if d.is_dir() else None
-
-
-def _link(doc: str, out: Path, text: str = "why") -> str:
-    """A Markdown link to ``doc`` (repository path with an optional #anchor), relative to
-    the report's folder when the docs are at hand, else the repository path as text."""
-    page, _, anchor = doc.partition("#")
-    root = _docs_root()
-    if root is not None and (root.parent / page).is_file():
-        import os
-
-        rel = os.path.relpath(root.parent / page, Path(out).resolve())
-        return f"[{text}: {page}]({rel}{'#' + anchor if anchor else ''})"
-    return f"{text}: `{page}`" + (f" (section `#{anchor}`)" if anchor else "") + " in the cfpeek source"
-
-
-def _judge(target: Target, v, out: Path, paper_text: str | None = None, scale: float = 1.0) -> list[str]:
-    """The cells paper | band | deviation | judged for our value ``v`` (in the target's
-    unit; the band is shown divided by ``scale``, e.g. 1e3 for kPa)."""
-    t = target
-    band = _band_text(t, scale)
-    if not _finite(v):
-        return [paper_text or t.wording, band, "–", "not computed"]
-    v = float(v)
-    ref = (t.lo if v < t.lo else t.hi) if t.bound else t.ref
-    dev = _deviation(v, ref)
-    if t.inside(v):
-        return [paper_text or t.wording, band, "–" if t.bound else dev, "in band"]
-    return [paper_text or t.wording, band, dev, f"**outside** ({_link(t.doc, out)})"]
-
-
-def _deviation(v: float, ref: float) -> str:
-    if not ref or not math.isfinite(ref):
-        return "–"
-    d = 100 * (v / ref - 1)
-    if abs(d) < 0.05:
-        return "0 %"
-    return f"{d:+.1f} %" if abs(d) < 10 else f"{d:+.0f} %"
-
-
-def _num(x: float) -> str:
-    """x to 3 significant figures, without an exponent between 10⁻³ and 10⁵."""
-    s = f"{x:.3g}"
-    if "e" in s and 1e-3 <= abs(x) < 1e5:
-        s = f"{float(s):.0f}" if abs(x) >= 1 else f"{float(s):.6f}".rstrip("0")
-    return s
-
-
-def _band_text(t: Target, scale: float = 1.0) -> str:
-    def g(x):
-        return _num(x / scale)
-
-    if t.hi == math.inf:
-        return f"> {g(t.lo)}"
-    if t.lo == t.hi:
-        return g(t.lo)
-    return f"{g(t.lo)} … {g(t.hi)}"
-
-
 def _row(cells) -> str:
     return "| " + " | ".join(str(c) for c in cells) + " |"
-
-
-JUDGED_HEAD = ["| quantity | ours | paper | band | deviation | judged |", "|---|---|---|---|---|---|"]
 
 
 def melt_description(melt: dict | None) -> str:
@@ -219,8 +76,6 @@ def _eta0(params: dict | None) -> float | None:
     """The zero-shear viscosity (Pa·s) of a melt law given by its ``parameters()``."""
     if not isinstance(params, dict):
         return None
-    from micro.melt import CarreauYasuda, Cross, MultiModeMaxwell, Newtonian
-
     cls = {"maxwell": MultiModeMaxwell, "cross": Cross, "carreau-yasuda": CarreauYasuda,
            "newtonian": Newtonian}.get(params.get("kind"))
     if cls is None:
@@ -256,8 +111,6 @@ def mesh_errors() -> dict | None:
     """The RVE mesh ladder's errors shipped with the package
     (``macro/data/rve_mesh_errors.json``, written by ``bench/rve_convergence.py``), or
     None if the file is missing or unreadable."""
-    from importlib import resources
-
     try:
         return json.loads((resources.files("macro.data") / "rve_mesh_errors.json").read_text())
     except (OSError, ValueError, ModuleNotFoundError) as e:
@@ -296,52 +149,6 @@ def _law_line(name, d) -> str:
         return (f"{name}: τ_y = {d.get('tau_y_Pa', float('nan')):.4g} Pa below "
                 f"{d.get('rate_y_1_per_s', float('nan')):.3g} 1/s")
     return f"{name}: {d.get('law', d)}"
-
-
-# --- the effective scene ------------------------------------------------------------------------
-
-def _absolute_paths(data: dict, schema: dict) -> dict:
-    """``data`` without None values (absent keys take the same defaults) and with every
-    file path absolute, so the scene runs the same from any folder."""
-    out = {}
-    for k, v in data.items():
-        spec = schema.get(k)
-        if v is None:
-            continue
-        if isinstance(v, dict) and isinstance(spec, dict):
-            out[k] = _absolute_paths(v, spec)
-            continue
-        kind = spec[0] if isinstance(spec, tuple) else None
-        if kind is not None and "path" in kind:
-            v = [str(Path(p).resolve()) for p in v] if isinstance(v, list) else str(Path(v).resolve())
-        out[k] = v
-    if "source" in out and "sigma" in out and out["source"] not in ("rve", "shipped"):  # [table] source: a file
-        out["source"] = str(Path(out["source"]).resolve())
-    return out
-
-
-def effective_scene_toml(scene) -> str:
-    """The scene as it ran, as TOML: every default filled in, the overrides applied and
-    every path absolute; ``cfpeek run`` on it runs the same scene (same cache keys)."""
-    from .scene import SCHEMA, _dump_toml
-
-    data = _absolute_paths(copy.deepcopy(scene.data), SCHEMA)
-    sets = getattr(scene, "overrides", ()) or ()
-    head = [f"# The effective scene of a cfpeek run: {scene.source}"
-            + (" with " + " ".join(f"--set '{s}'" for s in sets) if sets else "") + ".",
-            "# Every default filled in, every path absolute. `cfpeek run THIS_FILE` runs the same scene again."]
-    return "\n".join(head) + "\n" + _dump_toml(data)
-
-
-def write_effective_scene(scene, out_dir) -> Path:
-    """Write :func:`effective_scene_toml` to ``out_dir/effective_scene.toml``
-    (atomically) and return its path."""
-    from micro.io import atomic_path
-
-    path = Path(out_dir) / EFFECTIVE_SCENE
-    with atomic_path(path) as tmp:
-        tmp.write_text(effective_scene_toml(scene))
-    return path
 
 
 # --- the sections ---------------------------------------------------------------------------------
@@ -399,8 +206,6 @@ def _assumptions(res) -> list[str]:
         c = sc["process"]
         s = c["surface"]
         if s["kind"] != "none":
-            from .scene import SCHEMA
-
             defaults = {k: v[1] for k, v in SCHEMA["process"]["surface"].items()}
             keys = ("a0", "b0", "w0") if s["kind"] == "rectangular" else ("D", "f", "h0", "L0", "n_gen")
             given = all(s[k] == defaults[k] for k in keys)
@@ -414,7 +219,7 @@ def _assumptions(res) -> list[str]:
         if res.process:
             vals = [r.get("rigid_peak_mean_pressure_Pa") for rows in res.process["passes"].values()
                     for r in rows.values()]
-            vals = [v for v in vals if _finite(v)]
+            vals = [v for v in vals if finite(v)]
             peak = max(vals) if vals else None
         L.append(f"* **The rigid roller is a stiff limit, not a machine**: it closes the gap by "
                  f"{100 * c['rigid_gap_reduction']:g} % whatever the force, and the mean pressures that takes"
@@ -481,14 +286,14 @@ def _melt_check(res) -> list[str]:
     for kind in show:
         f = laws[kind].get("figures", {})
         tr = f.get("trouton_newtonian") or [float("nan")]
-        worst = max(tr, key=lambda x: abs(x - 4.0)) if all(_finite(x) for x in tr) else float("nan")
+        worst = max(tr, key=lambda x: abs(x - 4.0)) if all(finite(x) for x in tr) else float("nan")
         for label, v, key, fmt in ((f"{kind}: η at 10⁻³ 1/s (Pa·s)", f.get("plateau_Pa_s"), "melt_plateau", "{:.1f}"),
                                    (f"{kind}: Newtonian (within 2 %) up to (1/s)", f.get("newtonian_limit_1_per_s"),
                                     "melt_newtonian_limit", "{:.3g}"),
                                    (f"{kind}: η_E plateau (Pa·s)", f.get("extensional_plateau_Pa_s"),
                                     "melt_extensional", "{:.0f}"),
                                    (f"{kind}: Trouton ratio, farthest from 4", worst, "melt_trouton", "{:.4f}")):
-            L.append(_row([label, _fmt(v, fmt)] + _judge(PAPER[key], v, res.out)))
+            L.append(_row([label, _fmt(v, fmt)] + judge(PAPER[key], v, res.out)))
     return L + [""]
 
 
@@ -498,35 +303,15 @@ def _melt(res) -> list[str]:
         eta0 = _eta0(res.melt.get("parameters")) or res.melt.get("eta_Pa_s")
         L += ["## Melt", "", f"`{res.melt['law']}`" + (f", fitted to `{res.melt['fitted_to']}`"
                                                      if res.melt.get("fitted_to") else " (PEEK 380 °C, shipped)")
-              + (f"; zero-shear viscosity η₀ = {eta0:.4g} Pa·s." if _finite(eta0) else "."), ""]
+              + (f"; zero-shear viscosity η₀ = {eta0:.4g} Pa·s." if finite(eta0) else "."), ""]
     chk = _melt_check(res)
     if chk and not L:
         L = ["## Melt", ""]
     return L + chk
 
 
-# The paper's set-up (sec. 2.2, 2.3): where a scene departs from it, its bands are for orientation only.
-PAPER_SETUP = {"two_fibre": {"F_N": 0.2, "mu_f": 0.05, "d_cl": 0.01, "polymer": True},
-               "rve": {"springs": True, "F_s": 0.01, "loading": "platens"}}
-
-
-def _departures(sc, section: str) -> list[str]:
-    """The scene's values that differ from the paper's set-up, as "key = value"."""
-    if not sc.has(section):
-        return []
-    c = sc[section]
-    out = []
-    for k, v in PAPER_SETUP[section].items():
-        if k == "polymer":
-            continue
-        ours = c.get(k)
-        if ours is None or (ours != v if isinstance(v, (bool, str)) else not math.isclose(float(ours), v)):
-            out.append(f"{k} = {ours!r}")
-    return out
-
-
 def _departure_note(sc, section: str) -> list[str]:
-    dep = _departures(sc, section)
+    dep = departures(sc, section)
     if not dep:
         return []
     paper = ", ".join(f"{k} = {v!r}" for k, v in PAPER_SETUP[section].items() if k != "polymer")
@@ -552,8 +337,8 @@ def _two_fibre(res, missing) -> list[str]:
                   else next((t for x, t in PAPER["two_fibre_F_x_ratio"].items() if abs(math.log(g / x)) < 1e-6),
                             None))
         ours = r0.F_x[i] / r0.setup.F_s if r0.setup.F_s > 0 else None
-        judge = _judge(target, ours, res.out) if target is not None else ["–", "–", "–", "–"]
-        L.append(f"| {g:.3g} | " + " | ".join(cells) + f" | {r0.eta[i]:.4g} | " + " | ".join(judge) + " |")
+        judged = judge(target, ours, res.out) if target is not None else ["–", "–", "–", "–"]
+        L.append(f"| {g:.3g} | " + " | ".join(cells) + f" | {r0.eta[i]:.4g} | " + " | ".join(judged) + " |")
     L.append("")
     L += _figure("two_fibre.png", "two-fibre", missing)
     return L
@@ -582,25 +367,25 @@ def _table(res, missing) -> list[str]:
     for x, target in PAPER["f_move"].items():
         i = _nearest(g, x)
         v = None if i is None else float(t.f_move[i])
-        L.append(_row([f"f_move at {x:g} 1/s", _fmt(v, "{:.3f}")] + _judge(target, v, out)))
+        L.append(_row([f"f_move at {x:g} 1/s", _fmt(v, "{:.3f}")] + judge(target, v, out)))
     for x, target in PAPER["R_f"].items():
         i = _nearest(g, x)
         v = None if i is None else float(t.R_f[i])
-        L.append(_row([f"R_f at {x:g} 1/s", _fmt(v, "{:.3f}")] + _judge(target, v, out)))
+        L.append(_row([f"R_f at {x:g} 1/s", _fmt(v, "{:.3f}")] + judge(target, v, out)))
     i100 = _nearest(g, 100.0)
     v = None if i100 is None else float(t.tau_RVE[i100])
-    L.append(_row(["τ_RVE at 100 1/s (Pa)", _fmt(v, "{:.3g}")] + _judge(PAPER["tau_at_100"], v, out)))
+    L.append(_row(["τ_RVE at 100 1/s (Pa)", _fmt(v, "{:.3g}")] + judge(PAPER["tau_at_100"], v, out)))
     for x in (4.0, 100.0):
         i = _nearest(g, x)
-        v = None if (i is None or not _finite(eta0)) else float(t.eta_RVE[i]) / eta0
-        L.append(_row([f"η_RVE/η₀ at {x:g} 1/s", _fmt(v, "{:.1f}")] + _judge(PAPER["eta_ratio"], v, out)))
+        v = None if (i is None or not finite(eta0)) else float(t.eta_RVE[i]) / eta0
+        L.append(_row([f"η_RVE/η₀ at {x:g} 1/s", _fmt(v, "{:.1f}")] + judge(PAPER["eta_ratio"], v, out)))
     L.append(_row(["rate where f_move reaches 0.955 (1/s)", _fmt(s["rate_y_max_1_per_s"], "{:.3g}")]
-                  + _judge(PAPER["rate_y_max"], s["rate_y_max_1_per_s"], out)))
+                  + judge(PAPER["rate_y_max"], s["rate_y_max_1_per_s"], out)))
     L.append(_row(["τ_y,max (Pa): τ_RVE there", _fmt(s["tau_y_max_Pa"], "{:.4g}"), "no number given", "–", "–", "–"]))
     L.append(_row(["spread, max σ of log10 η_RVE", f"{s['max_log10_eta_std']:.3f}", "\"relatively insensitive\"",
                    "–", "–", "–"]))
     L.append("")
-    L.append(f"Our numbers at the paper's resolution and how they differ: {_link(DOC_RVE_RESULTS, out, 'measured')}.")
+    L.append(f"Our numbers at the paper's resolution and how they differ: {link(DOC_RVE_RESULTS, out, 'measured')}.")
     L.append("")
     if sc.has("rve"):
         L += ["Known error: " + " ".join(_known_errors(sc["rve"]["mesh"])), ""]
@@ -631,9 +416,9 @@ def _process(res, missing) -> list[str]:
         if r is None:
             continue
         L.append(_row([f"σ_y, {tname} tape (kPa)", f"{r['sigma_y_Pa'] / 1e3:.1f}"]
-                      + _judge(PAPER["sigma_y"], r["sigma_y_Pa"], out, scale=1e3)))
+                      + judge(PAPER["sigma_y"], r["sigma_y_Pa"], out, scale=1e3)))
         L.append(_row([f"rigid roller: peak wall rate, {tname} tape (1/s)", f"{r['rigid_peak_wall_rate_1_per_s']:.4g}"]
-                      + _judge(PAPER["rates_under_roller"], r["rigid_peak_wall_rate_1_per_s"], out)))
+                      + judge(PAPER["rates_under_roller"], r["rigid_peak_wall_rate_1_per_s"], out)))
     L.append("")
     w = p["windows"]
     names = list(w)
@@ -713,8 +498,6 @@ def write_report(res) -> Path:
     """Write ``res.out/report.md`` (atomically) and return its path. ``res`` is a
     :class:`~macro.pipeline.RunResult`; the effective scene is written by
     :func:`write_effective_scene` (``run_scene`` does both)."""
-    from micro.io import atomic_path
-
     missing = getattr(res, "figures_missing", {}) or {}
     L = _section("Scene", _head, res)
     L += _section("Assumptions", _assumptions, res)
