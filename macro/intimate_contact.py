@@ -46,6 +46,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from micro.checks import whole_number
+from micro.resources import check_memory
+
 from ._util import log_bisect
 from ._util import positive as _pos
 from .laws import LawError, ShearLaw
@@ -177,9 +180,8 @@ CONTACT_STEP_BYTES = 8 + STEP_BYTES + 5 * 8
 
 
 def _contact_steps(n_steps) -> int:
-    from micro.checks import whole_number
-    from micro.resources import check_memory
-
+    """``n_steps`` output steps as an int ≥ 1, refused (LawError) if not a whole number or
+    if the contact history (:data:`CONTACT_STEP_BYTES` a step) cannot fit in memory."""
     n = whole_number("n_steps", n_steps, error=LawError)
     check_memory(f"n_steps = {n} output steps (the intimate-contact history, {CONTACT_STEP_BYTES} bytes a step)",
                  (n + 1) * CONTACT_STEP_BYTES, error=LawError)
@@ -216,7 +218,7 @@ def _contact(law, surface, pressure, t_end, n_steps, curve, max_change, grid, ba
 
     def p_of(t):
         p = float(pressure(t))
-        if not (math.isfinite(p) and p >= 0):
+        if not (math.isfinite(p) and p >= 0):  # inline: the march's hot loop (micro.checks.positive is 10x slower)
             raise LawError(f"the contact pressure at t = {t:g} s must be finite and ≥ 0, got {p!r} Pa")
         return p
 

@@ -39,8 +39,9 @@ from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
+from scipy.optimize import least_squares
 
-from micro.checks import positive, rates_array
+from micro.checks import positive, positive_array, rates_array
 from micro.errors import InputError
 from micro.table import RheologyTable
 
@@ -85,9 +86,7 @@ class ShearLaw(ABC):
 
     def _above_yield(self, tau):
         """(τ as an array, zeros like it, where τ > τ_y), with τ checked ≥ 0 and finite."""
-        tau = np.asarray(tau, dtype=float)
-        if not np.all(np.isfinite(tau)) or np.any(tau < 0):
-            raise LawError("the stress for γ̇(τ) must be finite and ≥ 0")
+        tau = positive_array("the stress for γ̇(τ)", tau, "Pa", allow_zero=True, allow_empty=True, error=LawError)
         return tau, np.zeros_like(tau), tau > self.tau_y
 
     def gamma_dot(self, tau) -> np.ndarray:
@@ -226,8 +225,6 @@ class HerschelBulkley(ShearLaw):
     def fit(cls, gamma_dot, tau, *, bingham: bool = False) -> "HerschelBulkley":
         """Least squares on log τ over a table (γ̇ > 0, τ > 0): τ_y ≥ 0, K > 0, n > 0
         (n = 1 with ``bingham``)."""
-        from scipy.optimize import least_squares
-
         g = _rates(gamma_dot)
         t = np.asarray(tau, dtype=float)
         if g.shape != t.shape or g.size < (2 if bingham else 3) or np.any(g <= 0) or np.any(t <= 0):

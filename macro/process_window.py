@@ -31,6 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
+from micro.checks import positive_array, whole_number
+from micro.io import read_h5_record, write_h5_record
+from micro.progress import progress as bar_over
+from micro.resources import check_memory
+
 from ._util import log_bisect
 from .intimate_contact import CONTACT_STEP_BYTES, CantorSurface, RectangularSurface, _search_passes, intimate_contact
 from .laws import LawError, ShearLaw
@@ -87,8 +92,6 @@ class ProcessWindow:
 
     def save(self, path) -> Path:
         """HDF5 (atomic), readable with h5py alone."""
-        from micro.io import write_h5_record
-
         arrays = {k: np.asarray(getattr(self, k), dtype=float) for k in ("speeds", "pressures") + _FIELDS}
         if self.required_pressure is not None:
             arrays["required_pressure"] = np.asarray(self.required_pressure, dtype=float)
@@ -99,8 +102,7 @@ class ProcessWindow:
 
     @classmethod
     def load(cls, path) -> "ProcessWindow":
-        from micro.io import read_h5_record
-
+        """A window written by :meth:`save`."""
         names = ("speeds", "pressures") + _FIELDS
         attrs = ("sigma_y_Pa", "wall_s", "flow_threshold_Pa")
         try:
@@ -161,15 +163,12 @@ def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
     (LawError, with the GB it needs) before anything is computed. ``progress``: a bar
     over the points, and one over the speeds of the pressure search
     (:mod:`micro.progress`)."""
-    from micro.checks import whole_number
-    from micro.resources import check_memory
-
     t0 = time.perf_counter()
-    speeds = np.asarray(speeds, dtype=float)
-    pressures = np.asarray(pressures, dtype=float)
+    speeds = positive_array("the speeds", speeds, "m/s", error=LawError)
+    pressures = positive_array("the pressures", pressures, "Pa", error=LawError)
     for name, a in (("speeds", speeds), ("pressures", pressures)):
-        if a.ndim != 1 or a.size == 0 or not np.all(np.isfinite(a)) or np.any(a <= 0):
-            raise LawError(f"the {name} must be a non-empty 1-D array of positive finite values")
+        if a.ndim != 1:
+            raise LawError(f"the {name} must be a 1-D array, got one of shape {a.shape}")
     if find_required and surface is None:
         raise LawError("the pressure needed for full intimate contact needs a surface (RectangularSurface or "
                        "CantorSurface)")
@@ -208,8 +207,6 @@ def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
                 bar.update()
     req = None
     if find_required:
-        from micro.progress import progress as bar_over
-
         req = np.array([required_pressure(law, tape, surface, U, roller_kw=roller_kw, n_steps=n_steps, p_max=p_max,
                                           curve=curve, progress=progress)
                         for U in bar_over(speeds, desc="pressure for full contact", enable=progress, unit="speed")])

@@ -29,7 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from micro.checks import positive_array, whole_number
+from micro.checks import positive, positive_array, whole_number
+from micro.progress import progress_bar
 from micro.resources import check_memory
 
 from .laws import LawError, ShearLaw
@@ -67,8 +68,7 @@ def _check_steps(n, what: str = "the thin-film squeeze history") -> int:
 
 
 def _bar(total, desc, enable, unit="step"):
-    from micro.progress import progress_bar
-
+    """A progress bar of ``total`` ``unit``s (:func:`micro.progress.progress_bar`), shown with ``enable``."""
     return progress_bar(total, desc=desc, enable=enable, unit=unit)
 
 
@@ -76,9 +76,7 @@ def flow_rate(law: ShearLaw, G, h) -> np.ndarray:
     """q(G) per unit depth (m²/s) for pressure gradients ``G`` ≥ 0 (Pa/m) in a gap ``h``
     (m): (2/G²)∫₀^{τ_w} τ γ̇(τ) dτ by 48-point Gauss-Legendre on [τ_y, τ_w] (the
     integrand vanishes below τ_y). Closed forms for the Newtonian law."""
-    G = np.asarray(G, dtype=float)
-    if not np.all(np.isfinite(G)) or np.any(G < 0):
-        raise LawError("pressure gradients must be finite and ≥ 0")
+    G = positive_array("the pressure gradients", G, "Pa/m", allow_zero=True, allow_empty=True, error=LawError)
     h = float(_check_positive("the gap h", h))
     tw = G * h / 2
     out = np.zeros_like(G)
@@ -100,9 +98,7 @@ def flow_rate(law: ShearLaw, G, h) -> np.ndarray:
 def pressure_gradient(law: ShearLaw, q, h, *, rtol: float = 1e-12) -> np.ndarray:
     """G(q) (Pa/m), the inverse of :func:`flow_rate` for flow rates q ≥ 0 (m²/s);
     q = 0 gives the yield gradient 2 τ_y/h (the least that makes the gap flow)."""
-    q = np.asarray(q, dtype=float)
-    if not np.all(np.isfinite(q)) or np.any(q < 0):
-        raise LawError("flow rates must be finite and ≥ 0")
+    q = positive_array("the flow rates", q, "m²/s", allow_zero=True, allow_empty=True, error=LawError)
     h = float(_check_positive("the gap h", h))
     Gy = 2 * law.tau_y / h
     out = np.full_like(q, Gy)
@@ -163,8 +159,7 @@ def squeeze(law: ShearLaw, h: float, W: float, V: float, *, n: int = 200) -> Squ
     (the pressure by cumulative quadrature of G on them)."""
     h = float(_check_positive("the gap h", h))
     W = float(_check_positive("the half-width W", W))
-    if not (math.isfinite(V) and V >= 0):
-        raise LawError(f"the closing speed V must be ≥ 0 and finite, got {V!r}")
+    V = positive("the closing speed V", V, "m/s", allow_zero=True, error=LawError)
     xg, wg = _gauss(n)
     x = 0.5 * W * (xg + 1)
     wx = 0.5 * W * wg
@@ -314,9 +309,7 @@ def closing_speed(curve: FlowCurve, h: float, W: float, F: float) -> float:
     """The closing speed V = −dh/dt (m/s) at which a strip of gap ``h`` and half-width
     ``W`` (m) carries the load ``F`` (N/m, ≥ 0): 0 at or below the yield load 2τ_yW²/h
     (:meth:`FlowCurve.closing_speed`)."""
-    if not (math.isfinite(F) and F >= 0):
-        raise LawError(f"the load must be finite and ≥ 0, got {F!r} N/m")
-    return curve.closing_speed(h, W, F)
+    return curve.closing_speed(h, W, positive("the load", F, "N/m", allow_zero=True, error=LawError))
 
 
 def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_stop: float | None = None,
@@ -351,7 +344,7 @@ def _march(curve: FlowCurve, h0: float, W0: float, force, ts, *, W_stop, max_cha
     def speed(h, t):
         W = A / h
         F = float(force(t, W))
-        if not (math.isfinite(F) and F >= 0):
+        if not (math.isfinite(F) and F >= 0):  # inline: the march's hot loop (micro.checks.positive is 10x slower)
             raise LawError(f"the load at t = {t:g} s must be finite and ≥ 0, got {F!r}")
         return curve.closing_speed(h, W, F), F
 

@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from .checks import positive
 from .fe import MPI, PETSc
 from .mesh import EAST, NORTH, SOUTH, WEST
 
@@ -209,8 +210,7 @@ class PeriodicDGAdvection:
     def advect(self, fields, dt: float) -> int:
         """Carry every Function in ``fields`` (of the space S) over a step ``dt`` (s) by
         the velocity in ``beta``, on the mesh as it is now. Returns the sub-steps."""
-        if not (dt > 0 and math.isfinite(dt)):
-            raise ValueError(f"the advection step must be positive, got {dt!r}")
+        positive("the advection step", dt, "s")
         c = self._courant(dt)
         if c == 0.0:
             return 0

@@ -11,18 +11,13 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import positive
+
 __all__ = ["Coulomb", "ThresholdSpring", "SpringSolution", "solve_threshold_springs", "solve_threshold_springs_floating"]
-
-
-def _nonneg(name, v):
-    if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-        raise ValueError(f"{name} must be a finite number ≥ 0, got {v!r}")
-    return float(v)
 
 
 @dataclass(frozen=True)
@@ -36,7 +31,7 @@ class Coulomb:
     mu_f: float = 0.05
 
     def __post_init__(self):
-        _nonneg("mu_f", self.mu_f)
+        positive("mu_f", self.mu_f, allow_zero=True)
 
     def sliding_force(self, normal_force: float) -> float:
         """Magnitude of the friction force while sliding, µN per µm."""
@@ -56,9 +51,8 @@ class ThresholdSpring:
     travel: float = 0.1
 
     def __post_init__(self):
-        _nonneg("F_s", self.F_s)
-        if not (math.isfinite(self.travel) and self.travel > 0):
-            raise ValueError(f"spring travel must be positive, got {self.travel!r}")
+        positive("F_s", self.F_s, "µN per µm", allow_zero=True)
+        positive("the spring travel", self.travel, "µm")
 
     def force(self, u) -> np.ndarray:
         """Spring force for travel ``u`` (µm), µN per µm, opposing the travel."""

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .checks import positive
 from .errors import InputError
 
 __all__ = ["Fibre", "PeriodicCell", "GeometryError", "two_fibre_cell"]
@@ -70,9 +71,7 @@ class PeriodicCell:
 
     def __post_init__(self):
         for name in ("Lx", "Ly", "clearance"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise GeometryError(f"{name} must be positive, got {v!r}")
+            positive(name, getattr(self, name), "µm", error=GeometryError)
         fibres = tuple(self.fibres)  # an empty cell (pure melt) is allowed
         for f in fibres:
             if not isinstance(f, Fibre):
@@ -183,9 +182,9 @@ def two_fibre_cell(*, d_f: float = 5.0, d_l: float = 0.7, volume_fraction: float
     in y, so that fibre 2 and the periodic image of fibre 1 above it are as far apart
     as fibre 1 and the image of fibre 2 below it.
     """
-    for name, v in (("d_f", d_f), ("d_l", d_l), ("volume_fraction", volume_fraction), ("d_cl", d_cl)):
-        if not (math.isfinite(v) and v > 0):
-            raise GeometryError(f"{name} must be positive, got {v!r}")
+    for name, v, unit in (("d_f", d_f, "µm"), ("d_l", d_l, "µm"), ("volume_fraction", volume_fraction, ""),
+                          ("d_cl", d_cl, "µm")):
+        positive(name, v, unit, error=GeometryError)
     if volume_fraction >= 1:
         raise GeometryError(f"volume_fraction must be below 1, got {volume_fraction!r}")
     gap = d_cl if gap is None else gap

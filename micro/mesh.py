@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .checks import positive
 from .geometry import GeometryError, PeriodicCell
 
 __all__ = ["MeshSpec", "CellMesh", "MeshArrays", "mesh_cell", "mesh_arrays", "build_mesh", "WEST", "EAST", "SOUTH", "NORTH", "FIBRE_TAG0", "MELT_TAG"]
@@ -53,10 +54,8 @@ class MeshSpec:
     order: int = 2
 
     def __post_init__(self):
-        for name in ("h_max", "h_min", "gap_elements"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"mesh {name} must be positive, got {v!r}")
+        for name, unit in (("h_max", "µm"), ("h_min", "µm"), ("gap_elements", "")):
+            positive(f"mesh {name}", getattr(self, name), unit)
         if self.h_min > self.h_max:
             raise ValueError(f"mesh h_min = {self.h_min!r} µm exceeds h_max = {self.h_max!r} µm")
         if self.order not in (1, 2):

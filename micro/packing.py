@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import positive
 from .geometry import Fibre, GeometryError, PeriodicCell
 
 __all__ = ["nna_packing", "read_packing_csv", "write_packing_csv"]
@@ -71,12 +72,10 @@ def nna_packing(*, Lx: float = 40.0, Ly: float = 40.0, volume_fraction: float = 
         ValueError: a non-positive size, fraction outside (0, 1), and so on.
     """
     for name, v in (("Lx", Lx), ("Ly", Ly), ("d_mean", d_mean), ("clearance", clearance), ("gap_mean", gap_mean)):
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be positive, got {v!r}")
+        positive(name, v, "µm")
     if not (0 < volume_fraction < 1):
         raise ValueError(f"volume_fraction must be in (0, 1), got {volume_fraction!r}")
-    if not (math.isfinite(d_std) and d_std >= 0):
-        raise ValueError(f"d_std must be ≥ 0, got {d_std!r}")
+    positive("d_std", d_std, "µm", allow_zero=True)
     if fill not in ("grow", "full"):
         raise ValueError(f"fill must be 'grow' or 'full', got {fill!r}")
     periodic = tuple(bool(p) for p in periodic)
@@ -146,8 +145,7 @@ def nna_packing(*, Lx: float = 40.0, Ly: float = 40.0, volume_fraction: float = 
         if edge_rows:
             if periodic[1]:
                 raise ValueError("edge_rows needs a cell that is not periodic in y (South and North sides)")
-            if not (math.isfinite(edge_gap) and edge_gap > 0):
-                raise ValueError(f"edge_gap must be positive, got {edge_gap!r}")
+            positive("edge_gap", edge_gap, "µm")
             for south in (True, False):
                 x, r = x0, r0
                 first = True
@@ -353,10 +351,7 @@ def read_packing_csv(path, *, Lx: float | None = None, Ly: float | None = None, 
     def arg(name, value, key):
         if value is None:
             return meta.get(key)
-        v = float(value)
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a positive number (µm), got {value!r}")
-        return v
+        return positive(name, float(value), "µm")
 
     Lx, Ly = arg("Lx", Lx, "Lx_um"), arg("Ly", Ly, "Ly_um")
     if Lx is None or Ly is None:

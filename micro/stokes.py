@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import positive
 from .fe import MPI, PETSc, direct_solver, dolfinx
 from .melt import GeneralizedNewtonian, MeltLaw, MultiModeMaxwell
 from .nonlinear import ConvergenceError, NewtonOps, newton
@@ -88,8 +89,7 @@ class MeltForms:
     def __init__(self, domain, law: MeltLaw, *, rate_floor: float = 1e-9, quadrature_degree: int = 4):
         if not isinstance(law, MeltLaw):
             raise TypeError(f"law must be a micro.melt.MeltLaw, got {type(law).__name__}")
-        if not (rate_floor > 0 and np.isfinite(rate_floor)):
-            raise ValueError(f"rate_floor must be positive, got {rate_floor!r}")
+        positive("rate_floor", rate_floor, "1/s")
         self.domain = domain
         self.law = law
         self.eta_ref = float(law.eta0)
@@ -376,8 +376,7 @@ class MeltFlowSolver:
 
         For a generalized Newtonian law (no memory) this is :meth:`solve_steady`.
         """
-        if not (dt > 0 and np.isfinite(dt)):
-            raise ValueError(f"dt must be positive and finite, got {dt!r}")
+        positive("dt", dt, "s")
         if not self.modes:
             info = self.solve_steady(case)
             self.time += dt

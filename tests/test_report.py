@@ -401,7 +401,8 @@ def test_report_reads_the_mesh_errors_without_bench(tmp_path):
 def test_a_bound_of_the_paper_is_judged_as_a_bound(tmp_path):
     """f_move ≤ 0.25 below 0.01 1/s: any value up to 0.25 is inside (0 included), above
     it is outside with the deviation from the bound."""
-    from macro.paper_targets import PAPER, judge as _judge
+    from macro.paper_targets import PAPER
+    from macro.paper_targets import judge as _judge
 
     t = PAPER["f_move"][0.001]
     assert _judge(t, 0.0, tmp_path)[-1] == "in band" and _judge(t, 0.25, tmp_path)[-1] == "in band"
