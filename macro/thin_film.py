@@ -36,9 +36,8 @@ from micro.resources import check_memory
 from .laws import LawError, ShearLaw
 
 __all__ = ["flow_rate", "pressure_gradient", "squeeze", "SqueezeState", "yield_load", "FlowCurve", "flow_curve",
-           "SqueezeHistory",
-           "squeeze_under_load", "squeeze_under_pressure",
-           "squeeze_under_gap", "gap_history", "closing_speed", "march", "STEP_BYTES"]
+           "SqueezeHistory", "squeeze_under_load", "squeeze_under_pressure", "squeeze_under_gap", "gap_history",
+           "closing_speed", "march", "STEP_BYTES"]
 
 _XG, _WG = np.polynomial.legendre.leggauss(48)
 
