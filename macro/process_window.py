@@ -31,11 +31,16 @@ from pathlib import Path
 
 import numpy as np
 
+from micro.checks import positive_array, whole_number
+from micro.io import read_h5_record, write_h5_record
+from micro.progress import progress as bar_over
+from micro.resources import check_memory
+
 from ._util import log_bisect
 from .intimate_contact import CONTACT_STEP_BYTES, CantorSurface, RectangularSurface, _search_passes, intimate_contact
 from .laws import LawError, ShearLaw
 from .roller import CompliantRoller, Tape, roller_pass
-from .thin_film import STEP_BYTES, FlowCurve, _bar, squeeze_under_pressure
+from .thin_film import STEP_BYTES, FlowCurve, _bar, flow_curve, squeeze_under_pressure
 
 __all__ = ["ProcessWindow", "process_window", "required_pressure", "pass_at", "window_bytes", "POINT_BYTES"]
 
@@ -87,8 +92,6 @@ class ProcessWindow:
 
     def save(self, path) -> Path:
         """HDF5 (atomic), readable with h5py alone."""
-        from micro.io import write_h5_record
-
         arrays = {k: np.asarray(getattr(self, k), dtype=float) for k in ("speeds", "pressures") + _FIELDS}
         if self.required_pressure is not None:
             arrays["required_pressure"] = np.asarray(self.required_pressure, dtype=float)
@@ -99,8 +102,7 @@ class ProcessWindow:
 
     @classmethod
     def load(cls, path) -> "ProcessWindow":
-        from micro.io import read_h5_record
-
+        """A window written by :meth:`save`."""
         names = ("speeds", "pressures") + _FIELDS
         attrs = ("sigma_y_Pa", "wall_s", "flow_threshold_Pa")
         try:
@@ -136,7 +138,7 @@ def pass_at(law: ShearLaw, tape: Tape, pressure: float, speed: float, *, surface
     """One compliant-roller pass at mean pressure ``pressure`` (Pa) and speed ``speed``
     (m/s): the squeeze history and, with a ``surface``, the contact history (a bar each
     when they are slow, with ``progress``)."""
-    curve = curve or FlowCurve(law)
+    curve = flow_curve(law, curve)
     rp = roller_pass(_roller(pressure, roller_kw or {}), tape, speed)
     sq = squeeze_under_pressure(law, tape.thickness, tape.half_width, rp.pressure, rp.t_end, n_steps=n_steps,
                                 curve=curve, progress=progress)
@@ -148,26 +150,25 @@ def pass_at(law: ShearLaw, tape: Tape, pressure: float, speed: float, *, surface
 def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
                    surface: RectangularSurface | CantorSurface | None = None, roller_kw: dict | None = None,
                    n_steps: int = 40, find_required: bool = False, p_max: float | None = None,
-                   progress: bool = True) -> ProcessWindow:
+                   curve: FlowCurve | None = None, progress: bool = True) -> ProcessWindow:
     """The window over ``pressures`` (Pa) × ``speeds`` (m/s) for ``tape`` under a
     compliant roller (``roller_kw``: radius, modulus, contact_length, profile of
     :class:`~macro.roller.CompliantRoller`), each pass on ``n_steps`` output steps.
     With ``find_required`` (and a surface), also the least pressure for D_ic = 1 at
     each speed, searched up to ``p_max`` (Pa; see :func:`required_pressure`).
+    ``curve``: the law's :class:`~macro.thin_film.FlowCurve` if the caller built it
+    already (it depends on the law alone), else built here; every pass shares it.
 
     A window whose arrays cannot fit in memory (:func:`window_bytes`) is refused
     (LawError, with the GB it needs) before anything is computed. ``progress``: a bar
     over the points, and one over the speeds of the pressure search
     (:mod:`micro.progress`)."""
-    from micro.checks import whole_number
-    from micro.resources import check_memory
-
     t0 = time.perf_counter()
-    speeds = np.asarray(speeds, dtype=float)
-    pressures = np.asarray(pressures, dtype=float)
+    speeds = positive_array("the speeds", speeds, "m/s", error=LawError)
+    pressures = positive_array("the pressures", pressures, "Pa", error=LawError)
     for name, a in (("speeds", speeds), ("pressures", pressures)):
-        if a.ndim != 1 or a.size == 0 or not np.all(np.isfinite(a)) or np.any(a <= 0):
-            raise LawError(f"the {name} must be a non-empty 1-D array of positive finite values")
+        if a.ndim != 1:
+            raise LawError(f"the {name} must be a 1-D array, got one of shape {a.shape}")
     if find_required and surface is None:
         raise LawError("the pressure needed for full intimate contact needs a surface (RectangularSurface or "
                        "CantorSurface)")
@@ -177,7 +178,7 @@ def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
     check_memory(f"a process window of {shape[0]} pressures × {shape[1]} speeds = {n_points} points with "
                  f"n_steps = {n_steps}", window_bytes(n_points, n_steps, surface is not None), error=LawError)
     roller_kw = dict(roller_kw or {})
-    curve = FlowCurve(law)
+    curve = flow_curve(law, curve)
     out = {k: np.zeros(shape) for k in _FIELDS}
     h0, W0 = tape.thickness, tape.half_width
     p_ok = CompliantRoller(pressure=1.0, **roller_kw).max_pressure
@@ -206,8 +207,6 @@ def process_window(law: ShearLaw, tape: Tape, speeds, pressures, *,
                 bar.update()
     req = None
     if find_required:
-        from micro.progress import progress as bar_over
-
         req = np.array([required_pressure(law, tape, surface, U, roller_kw=roller_kw, n_steps=n_steps, p_max=p_max,
                                           curve=curve, progress=progress)
                         for U in bar_over(speeds, desc="pressure for full contact", enable=progress, unit="speed")])
@@ -236,7 +235,7 @@ def required_pressure(law: ShearLaw, tape: Tape, surface, speed: float, *, rolle
     ``p_max`` does not reach full contact; ``p_min`` if that already does (an upper
     bound, then: the least pressure is at most ``p_min``). ``progress``: a bar over the
     passes of the search (:mod:`micro.progress`)."""
-    curve = curve or FlowCurve(law)
+    curve = flow_curve(law, curve)
     roller_kw = dict(roller_kw or {})
     if p_max is None:
         probe = CompliantRoller(pressure=1.0, **roller_kw)

@@ -29,14 +29,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from micro.checks import positive_array, whole_number
+from micro.checks import positive, positive_array, whole_number
+from micro.progress import progress_bar
 from micro.resources import check_memory
 
 from .laws import LawError, ShearLaw
 
-__all__ = ["flow_rate", "pressure_gradient", "squeeze", "SqueezeState", "yield_load", "FlowCurve", "SqueezeHistory",
-           "squeeze_under_load", "squeeze_under_pressure",
-           "squeeze_under_gap", "gap_history", "closing_speed", "march", "STEP_BYTES"]
+__all__ = ["flow_rate", "pressure_gradient", "squeeze", "SqueezeState", "yield_load", "FlowCurve", "flow_curve",
+           "SqueezeHistory", "squeeze_under_load", "squeeze_under_pressure", "squeeze_under_gap", "gap_history",
+           "closing_speed", "march", "STEP_BYTES"]
 
 _XG, _WG = np.polynomial.legendre.leggauss(48)
 
@@ -66,8 +67,7 @@ def _check_steps(n, what: str = "the thin-film squeeze history") -> int:
 
 
 def _bar(total, desc, enable, unit="step"):
-    from micro.progress import progress_bar
-
+    """A progress bar of ``total`` ``unit``s (:func:`micro.progress.progress_bar`), shown with ``enable``."""
     return progress_bar(total, desc=desc, enable=enable, unit=unit)
 
 
@@ -75,9 +75,7 @@ def flow_rate(law: ShearLaw, G, h) -> np.ndarray:
     """q(G) per unit depth (m²/s) for pressure gradients ``G`` ≥ 0 (Pa/m) in a gap ``h``
     (m): (2/G²)∫₀^{τ_w} τ γ̇(τ) dτ by 48-point Gauss-Legendre on [τ_y, τ_w] (the
     integrand vanishes below τ_y). Closed forms for the Newtonian law."""
-    G = np.asarray(G, dtype=float)
-    if not np.all(np.isfinite(G)) or np.any(G < 0):
-        raise LawError("pressure gradients must be finite and ≥ 0")
+    G = positive_array("the pressure gradients", G, "Pa/m", allow_zero=True, allow_empty=True, error=LawError)
     h = float(_check_positive("the gap h", h))
     tw = G * h / 2
     out = np.zeros_like(G)
@@ -99,9 +97,7 @@ def flow_rate(law: ShearLaw, G, h) -> np.ndarray:
 def pressure_gradient(law: ShearLaw, q, h, *, rtol: float = 1e-12) -> np.ndarray:
     """G(q) (Pa/m), the inverse of :func:`flow_rate` for flow rates q ≥ 0 (m²/s);
     q = 0 gives the yield gradient 2 τ_y/h (the least that makes the gap flow)."""
-    q = np.asarray(q, dtype=float)
-    if not np.all(np.isfinite(q)) or np.any(q < 0):
-        raise LawError("flow rates must be finite and ≥ 0")
+    q = positive_array("the flow rates", q, "m²/s", allow_zero=True, allow_empty=True, error=LawError)
     h = float(_check_positive("the gap h", h))
     Gy = 2 * law.tau_y / h
     out = np.full_like(q, Gy)
@@ -162,8 +158,7 @@ def squeeze(law: ShearLaw, h: float, W: float, V: float, *, n: int = 200) -> Squ
     (the pressure by cumulative quadrature of G on them)."""
     h = float(_check_positive("the gap h", h))
     W = float(_check_positive("the half-width W", W))
-    if not (math.isfinite(V) and V >= 0):
-        raise LawError(f"the closing speed V must be ≥ 0 and finite, got {V!r}")
+    V = positive("the closing speed V", V, "m/s", allow_zero=True, error=LawError)
     xg, wg = _gauss(n)
     x = 0.5 * W * (xg + 1)
     wx = 0.5 * W * wg
@@ -276,6 +271,18 @@ class FlowCurve:
         return float(2.0 * np.dot(0.5 * W * wg, self.pressure_gradient(V * x, h) * x))
 
 
+def flow_curve(law: ShearLaw, curve: FlowCurve | None = None) -> FlowCurve:
+    """The flow curve of ``law``: ``curve`` when the caller built it already (once per
+    law, passed down to every width and stage of a process run), else built now. A
+    curve of another law is refused (LawError): its stresses would be the wrong ones."""
+    if curve is None:
+        return FlowCurve(law)
+    if curve.law is not law and curve.law != law:
+        raise LawError(f"the flow curve passed in is that of another law ({curve.law.describe()}, not "
+                       f"{law.describe()})")
+    return curve
+
+
 @dataclass
 class SqueezeHistory:
     """h(t), W(t) of a strip squeezed between no-slip walls (per unit depth, SI).
@@ -301,9 +308,7 @@ def closing_speed(curve: FlowCurve, h: float, W: float, F: float) -> float:
     """The closing speed V = −dh/dt (m/s) at which a strip of gap ``h`` and half-width
     ``W`` (m) carries the load ``F`` (N/m, ≥ 0): 0 at or below the yield load 2τ_yW²/h
     (:meth:`FlowCurve.closing_speed`)."""
-    if not (math.isfinite(F) and F >= 0):
-        raise LawError(f"the load must be finite and ≥ 0, got {F!r} N/m")
-    return curve.closing_speed(h, W, F)
+    return curve.closing_speed(h, W, positive("the load", F, "N/m", allow_zero=True, error=LawError))
 
 
 def march(curve: FlowCurve, h0: float, W0: float, force, ts: np.ndarray, *, W_stop: float | None = None,
@@ -338,7 +343,7 @@ def _march(curve: FlowCurve, h0: float, W0: float, force, ts, *, W_stop, max_cha
     def speed(h, t):
         W = A / h
         F = float(force(t, W))
-        if not (math.isfinite(F) and F >= 0):
+        if not (math.isfinite(F) and F >= 0):  # inline: the march's hot loop (micro.checks.positive is 10x slower)
             raise LawError(f"the load at t = {t:g} s must be finite and ≥ 0, got {F!r}")
         return curve.closing_speed(h, W, F), F
 
@@ -404,7 +409,7 @@ def squeeze_under_load(law: ShearLaw, h0: float, W0: float, load, t_end: float, 
     W0 = float(_check_positive("W0", W0))
     t_end = float(_check_positive("t_end", t_end))
     n_steps = _check_steps(n_steps)
-    curve = curve or FlowCurve(law)
+    curve = flow_curve(law, curve)
     return march(curve, h0, W0, lambda t, W: load(t), np.linspace(0.0, t_end, n_steps + 1), max_change=max_change,
                  progress=progress)
 
@@ -421,7 +426,7 @@ def squeeze_under_pressure(law: ShearLaw, h0: float, W0: float, pressure, t_end:
     W0 = float(_check_positive("W0", W0))
     t_end = float(_check_positive("t_end", t_end))
     n_steps = _check_steps(n_steps)
-    curve = curve or FlowCurve(law)
+    curve = flow_curve(law, curve)
     return march(curve, h0, W0, lambda t, W: 2.0 * W * pressure(t), np.linspace(0.0, t_end, n_steps + 1),
                  max_change=max_change, progress=progress)
 
@@ -464,7 +469,7 @@ def squeeze_under_gap(law: ShearLaw, gap, W0: float, t_end: float, *, n_steps: i
     W0 = float(_check_positive("W0", W0))
     t_end = float(_check_positive("t_end", t_end))
     n_steps = _check_steps(n_steps)
-    curve = curve or FlowCurve(law)
+    curve = flow_curve(law, curve)
     ts, h, V = gap_history(gap, t_end, n_steps, gap_rate)
     A = W0 * h[0]
     W = A / h
