@@ -11,7 +11,7 @@ from pathlib import Path
 
 from micro.io import atomic_path
 
-from .scene import SCHEMA, _dump_toml
+from .scene import SCHEMA, dump_toml
 
 __all__ = ["EFFECTIVE_SCENE", "effective_scene_toml", "write_effective_scene"]
 
@@ -47,7 +47,7 @@ def effective_scene_toml(scene) -> str:
     head = [f"# The effective scene of a cfpeek run: {scene.source}"
             + (" with " + " ".join(f"--set '{s}'" for s in sets) if sets else "") + ".",
             "# Every default filled in, every path absolute. `cfpeek run THIS_FILE` runs the same scene again."]
-    return "\n".join(head) + "\n" + _dump_toml(data)
+    return "\n".join(head) + "\n" + dump_toml(data)
 
 
 def write_effective_scene(scene, out_dir) -> Path:

@@ -67,7 +67,8 @@ import numpy as np
 
 from micro.errors import InputError
 
-__all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "override", "builtin_scenes", "builtin_path", "expand_rates", "PAPER_RATES"]
+__all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "override", "dump_toml", "builtin_scenes", "builtin_path",
+           "expand_rates", "PAPER_RATES"]
 
 PAPER_RATES = np.unique(np.concatenate([np.logspace(-3, 3, 13), [0.5, 4.0]]))  # = micro's DEFAULT_RATES
 
@@ -416,13 +417,13 @@ def override(scene: Scene, settings) -> Scene:
             if not isinstance(node, dict):
                 raise SceneError(f"{scene.source}: override {key!r}: {part} is not a section")
         node[parts[-1]] = value
-    text = _dump_toml(raw)
+    text = dump_toml(raw)
     out = parse_scene(text, scene.source)
     out.overrides = (*scene.overrides, *(s.strip() if isinstance(s, str) else f"{s[0]}={s[1]!r}" for s in settings))
     return out
 
 
-def _dump_toml(d: dict) -> str:
+def dump_toml(d: dict) -> str:
     """A minimal TOML writer for scene data (tables, strings, numbers, booleans, lists,
     inline tables)."""
 
