@@ -5,15 +5,13 @@ others. The micro solvers (and DOLFINx) are imported here, lazily, only when the
 has a ``[two_fibre]`` with polymer, an ``[rve]`` or an ``[fe]`` section; a
 macro-only scene runs on numpy, scipy and h5py.
 
-Caching. Every micro sweep is cached under ``cache_dir`` with a key made of every
-input but the rates and of the code that computes it (the source of the micro modules
-it runs through and the FE stack's versions, :func:`micro.provenance.code_digest`); a
-file holds the rates computed so far, and a run computes only the rates it lacks
-(:mod:`micro.rates`), saving as it goes, so an interrupted sweep resumes. The two-fibre
-sweep is saved every few rates; the RVE sweep per arrangement (its rates share one
-factorisation). A cache file made by other code, or that fails its checks (content
-digest, finite values, identities), is computed again with a warning, never used.
-Output files are written atomically; a cache or output folder that cannot be written
+Caching. Every micro sweep is cached under ``cache_dir`` by :mod:`micro.sweeps` (the
+two-fibre variants through :func:`micro.two_fibre.run_variants`, the RVE arrangements
+through :func:`micro.rve.run_arrangements`), with a key made of every input but the
+rates and of the code that computes it; a file holds the rates computed so far, and a
+run computes only the rates it lacks, saving as it goes, so an interrupted sweep
+resumes. A cache file made by other code, or that fails its checks, is computed again
+with a warning, never used. Output files are written atomically; a cache or output folder that cannot be written
 stops the run before any computing, on every rank; a failed run removes the output
 folder it made if nothing was written to it.
 
@@ -27,12 +25,10 @@ Units: as in :mod:`macro.scene`.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import logging
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -52,37 +48,6 @@ def default_cache_dir() -> Path:
         return Path(os.environ["CFPEEK_CACHE"])
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "cfpeek"
-
-
-def _digest(obj, code: str | None = None) -> str:
-    """A digest (hex, 20 digits) of ``obj`` (plain data), and with ``code`` (a micro
-    module, e.g. ``"micro.two_fibre"``) of the code that computes it
-    (:func:`micro.provenance.code_digest`)."""
-    blob = {"inputs": obj}
-    if code is not None:
-        from micro.provenance import code_digest
-
-        blob["code"] = code_digest(code)
-    return hashlib.sha256(json.dumps(blob, sort_keys=True, default=float).encode()).hexdigest()[:20]
-
-
-def _cached_two_fibre(path: Path, key: str):
-    """The two-fibre result cached at ``path`` if it is usable (it passes its checks
-    and was made by the same inputs and code, ``key``), else None (with a warning if
-    the file is damaged)."""
-    from micro.two_fibre import TwoFibreResult
-
-    if not path.is_file():
-        return None
-    try:
-        old = TwoFibreResult.load(path, require_digest=True)
-    except Exception as e:  # noqa: BLE001 - an unusable cache file is computed again
-        log.warning("two-fibre cache file %s is not usable (%s); computing it again", path, e)
-        return None
-    if old.provenance.get("inputs_key") != key:
-        log.info("two-fibre cache file %s was made by another version of the code; computing it again", path)
-        return None
-    return old
 
 
 @dataclass
@@ -156,54 +121,12 @@ def _melt_law(scene: Scene):
 
 
 def _two_fibre(scene: Scene, law, cache: Path, comm, progress: bool) -> tuple[dict, dict]:
-    from micro.rates import merge_rates, missing_rates, select_rates
-    from micro.two_fibre import DEFAULT_MESH, TwoFibreModel, TwoFibreSetup
+    from micro.two_fibre import TwoFibreSetup, run_variants
 
     c = scene["two_fibre"]
-    rates = expand_rates(c["rates"])
-    mesh = None
-    if c["polymer"]:  # without melt there is no mesh to make
-        from micro.mesh import MeshSpec
-
-        mesh = MeshSpec(h_max=0.2, h_min=0.02, gap_elements=1.0) if c["mesh"] == "coarse" else DEFAULT_MESH
-    base = TwoFibreSetup(polymer=c["polymer"], F_N=c["F_N"], mu_f=c["mu_f"], d_cl=c["d_cl"])
-    out, info = {}, {}
-    models = {}
-    try:
-        for variant in c["variants"]:
-            friction = "spring" if variant == "spring" else "coulomb"
-            analysis = "transient" if variant in ("transient", "moving-path") else "quasi-steady"
-            fibre_path = "moving" if variant == "moving-path" else "aligned"
-            if not c["polymer"] and analysis == "transient":
-                continue  # without melt there is nothing in time to follow
-            setup = TwoFibreSetup(**{**asdict(base), "friction": friction})
-            key_in = {"two_fibre": asdict(setup), "law": law.parameters() if c["polymer"] else None,
-                      "mesh": asdict(mesh) if c["polymer"] else None, "analysis": analysis,
-                      "n_steps": c["n_steps"] if analysis == "transient" else 0}
-            if fibre_path == "moving":  # (the aligned runs keep their cache keys)
-                key_in["path"] = fibre_path
-            key = _digest(key_in, code="micro.two_fibre")  # checked in the file: a new code replaces the entry
-            path = cache / "two_fibre" / f"{variant}_{_digest(key_in)}.h5"
-            old = _on_rank0(comm, lambda: _cached_two_fibre(path, key), share=True)
-            todo = missing_rates(old, rates)
-            if todo.size:
-                mkey = (analysis, fibre_path)
-                if mkey not in models:
-                    models[mkey] = TwoFibreModel(base, law=law, mesh=mesh, analysis=analysis, n_steps=c["n_steps"],
-                                                 path=fibre_path, comm=comm)
-                for chunk in np.array_split(todo, max(1, int(np.ceil(todo.size / 4)))):  # saved every few rates
-                    new = models[mkey].run(chunk, friction=friction, show_progress=progress)
-                    new.provenance["inputs_key"] = key
-                    old = merge_rates(old, new)
-                    old.provenance["inputs_key"] = key
-                    _on_rank0(comm, lambda: old.save(path))  # a failed write stops every rank here
-            out[variant] = select_rates(old, rates)
-            info[variant] = {"rates_computed": int(todo.size), "rates_cached": int(rates.size - todo.size),
-                             "cache": str(path)}
-    finally:
-        for m in models.values():
-            m.close()
-    return out, info
+    setup = TwoFibreSetup(polymer=c["polymer"], F_N=c["F_N"], mu_f=c["mu_f"], d_cl=c["d_cl"])
+    return run_variants(c["variants"], setup, law=law, rates=expand_rates(c["rates"]), mesh=c["mesh"],
+                        n_steps=c["n_steps"], cache_dir=cache, comm=comm, show_progress=progress)
 
 
 def _rve_setup_kw(c: dict) -> dict:
@@ -252,23 +175,16 @@ def _rve(scene: Scene, law, cache: Path, comm, progress: bool):
     from micro.rve import run_arrangements
 
     c = scene["rve"]
-    rates = expand_rates(c["rates"])
-    setup_kw = _rve_setup_kw(c)
     cells = _packings(scene)  # the user's packings, beside the seeds; their cache entries are keyed on the fibres
-    key = _digest({"rve": setup_kw, "law": law.parameters(), "mesh": c["mesh"], "analysis": c["analysis"],
-                   "n_steps": c["n_steps"] if c["analysis"] == "transient" else 0})
-    folder = cache / "rve" / key
     gs = c["group_size"] or (1 if comm is not None and comm.size > 1 else None)
     if gs is not None and comm is not None and comm.size % gs:
         raise SceneError(f"{scene.source}: [rve] group_size = {gs} does not divide the {comm.size} MPI ranks")
-    runs, info = run_arrangements(c["seeds"], law=law, rates=rates, mesh=c["mesh"], analysis=c["analysis"],
-                                  n_steps=c["n_steps"], setup_kw=setup_kw, out_dir=folder, group_size=gs, comm=comm,
-                                  show_progress=progress, cells=cells)
-    labels = list(c["seeds"]) + list(cells)
+    runs, info = run_arrangements(c["seeds"], law=law, rates=expand_rates(c["rates"]), mesh=c["mesh"],
+                                  analysis=c["analysis"], n_steps=c["n_steps"], setup_kw=_rve_setup_kw(c),
+                                  cache_dir=cache, group_size=gs, comm=comm, show_progress=progress, cells=cells)
     for r, name, p in zip(runs[len(c["seeds"]):], cells, c["packings"]):
         r.provenance["packing"] = {"name": name, "file": str(p)}
-    info = {**info, "cache": str(folder), "arrangements": labels}
-    return runs, info
+    return runs, {**info, "arrangements": list(c["seeds"]) + list(cells)}
 
 
 def _table(scene: Scene, runs):

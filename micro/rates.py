@@ -1,10 +1,10 @@
 """Rate-indexed results: pick rates out of a sweep, merge two sweeps, find what is missing.
 
-Every sweep result of :mod:`micro` (:class:`~micro.two_fibre.TwoFibreResult`,
-:class:`~micro.rve.RVEResult`) is a dataclass whose ``ARRAYS`` all have the rate as
+Every sweep result of :mod:`micro` (:class:`~micro.two_fibre_result.TwoFibreResult`,
+:class:`~micro.rve_result.RVEResult`) is a dataclass whose ``ARRAYS`` all have the rate as
 their first axis, ``gamma_dot`` (1/s). The rates of a quasi-steady or transient sweep
 are independent runs, so a sweep can be cut and joined by rate: a cache keeps what was
-computed and only the missing rates are run again.
+computed and only the missing rates are run again (:mod:`micro.sweeps`).
 """
 
 from __future__ import annotations
@@ -13,7 +13,11 @@ import dataclasses
 
 import numpy as np
 
-__all__ = ["missing_rates", "select_rates", "merge_rates", "same_rate"]
+__all__ = ["PAPER_RATES", "missing_rates", "select_rates", "merge_rates", "same_rate"]
+
+#: The rates of the paper's sweeps (1/s): 13 log-spaced over 10⁻³ … 10³, plus its
+#: reference rates 0.5 and 4 (15 in all, sorted).
+PAPER_RATES = np.unique(np.concatenate([np.logspace(-3, 3, 13), [0.5, 4.0]]))
 
 _RTOL = 1e-9
 

@@ -46,27 +46,32 @@ Units: µm, µm/s, 1/s, µN per µm of fibre (the paper's; t = 1 µm nominal thi
 from __future__ import annotations
 
 import functools
-import json
 import logging
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
+from pathlib import Path
 
 import numpy as np
 
+from . import mesh as meshing  # its mesh_arrays looked up when a sweep runs (tests replace it)
 from .calibration import resolve_law
-from .friction import solve_threshold_springs, solve_threshold_springs_floating
-from .geometry import GeometryError, PeriodicCell
 from .checks import rates_array
-from .melt import GeneralizedNewtonian, MeltLaw, MultiModeMaxwell
+from .friction import solve_threshold_springs, solve_threshold_springs_floating
+from .geometry import PeriodicCell
+from .melt import GeneralizedNewtonian, MultiModeMaxwell
+from .rates import PAPER_RATES
+from .rve_result import PRESSURE_STATS, RVEResult
+from .rve_setup import TAU_UNIT, RVESetup, rve_cell
+from .sweeps import SweepEntry, entry_key, run_sweep
 
-__all__ = ["RVESetup", "RVEResult", "RVEModel", "run_rve", "run_arrangements", "rve_cell", "MESH_PRESETS", "DEFAULT_RATES",
-           "PRESSURE_STATS"]
+__all__ = ["RVESetup", "RVEResult", "RVEModel", "run_rve", "run_arrangements", "arrangement_file", "rve_cell",
+           "MESH_PRESETS", "DEFAULT_RATES", "PRESSURE_STATS"]
 
 log = logging.getLogger(__name__)
 
-#: 13 rates log-spaced over 10⁻³ … 10³ 1/s, plus the paper's reference rates 0.5 and 4.
-DEFAULT_RATES = np.unique(np.concatenate([np.logspace(-3, 3, 13), [0.5, 4.0]]))
+#: The paper's 15 rates (:data:`micro.rates.PAPER_RATES`), 1/s.
+DEFAULT_RATES = PAPER_RATES
 
 #: Named meshes (h_max, h_min, gap_elements; µm). "paper": the paper's 0.08 µm seed with
 #: the gaps refined (≈ 235,000 quadratic triangles for the default packing; the paper
@@ -78,362 +83,17 @@ MESH_PRESETS = {
     "paper": dict(h_max=0.08, h_min=0.02, gap_elements=2.0),
 }
 
-#: The pressure statistics per rate (columns of ``RVEResult.pressure_stats``): for the
-#: positive (+) and negative (−) melt pressure, the area fraction, and the area-weighted
-#: mean and standard deviation of log10 |P| (P in Pa).
-#: NaN where there is no pressure of that sign.
-PRESSURE_STATS = ("frac_pos", "mean_log_pos", "std_log_pos", "frac_neg", "mean_log_neg", "std_log_neg")
-
-_TAU_UNIT = 1e6  # µN per µm / µm → Pa
-
-
-@functools.lru_cache(maxsize=32)
-def _rve_cell(seed, items):
-    from .packing import nna_packing
-
-    return nna_packing(seed=seed, **dict(items))
-
-
-def rve_cell(seed: int = 0, **kw) -> PeriodicCell:
-    """The default RVE packing: 40 × 40 µm, NNA, ≈ 60 %, mean diameter 5.2 µm, East/West
-    periodic, with a South and a North row of fibres for the platens to grip, grown to
-    fill the whole cell (:func:`~micro.packing.nna_packing` with ``edge_rows=True``,
-    ``fill='full'``; other keywords are passed on). Cached: the same arguments give the
-    same (immutable) cell."""
-    kw.setdefault("edge_rows", True)
-    kw.setdefault("fill", "full")
-    return _rve_cell(int(seed), tuple(sorted(kw.items())))
-
-
-@dataclass(frozen=True)
-class RVESetup:
-    """Parameters of the RVE experiment (µm, µN per µm).
-
-    Args:
-        cell: the packing (default: :func:`rve_cell` of ``seed``).
-        seed: the packing seed when ``cell`` is not given.
-        loading: 'platens' (the paper's) or 'periodic' (homogenisation).
-        springs: friction springs on (True) or off.
-        F_s: the spring threshold μ_f F_N, µN per µm (the paper: 0.01), ≥ 0.
-        strain: the strain amplitude γ_RVE at which everything is measured (0.05), > 0.
-        north_band, south_band: a fibre whose surface comes within this distance of the
-            North (South) side belongs to the North (South) set, µm.
-        north_springs: the North fibres carry springs too (True, see the module docstring).
-        rotation: 'prevented' (the paper) or 'free' (torque-free fibres).
-        spring_travel: δ_s, the travel over which a spring's force rises to F_s in the
-            transient analysis, µm (the paper: 0.1); the quasi-steady analysis uses the
-            rigid-plastic limit.
-        thickness: nominal thickness t, µm (1).
-    """
-
-    cell: PeriodicCell | None = None
-    seed: int = 0
-    loading: str = "platens"
-    springs: bool = True
-    F_s: float = 0.01
-    strain: float = 0.05
-    north_band: float = 1.0
-    south_band: float = 1.0
-    north_springs: bool = True
-    rotation: str = "prevented"
-    spring_travel: float = 0.1
-    thickness: float = 1.0
-
-    def __post_init__(self):
-        if self.loading not in ("platens", "periodic"):
-            raise ValueError(f"loading must be 'platens' or 'periodic', got {self.loading!r}")
-        if self.rotation not in ("prevented", "free"):
-            raise ValueError(f"rotation must be 'prevented' or 'free', got {self.rotation!r}")
-        if not (isinstance(self.F_s, (int, float)) and math.isfinite(self.F_s) and self.F_s >= 0):
-            raise ValueError(f"the spring threshold F_s must be a finite number ≥ 0, got {self.F_s!r}")
-        for name in ("strain", "north_band", "south_band", "thickness", "spring_travel"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be positive, got {v!r}")
-        if self.cell is None:
-            object.__setattr__(self, "cell", rve_cell(self.seed))
-        cell = self.cell
-        if self.loading == "platens":
-            if cell.periodic != (True, False):
-                raise ValueError(f"the platens loading needs a cell periodic in x only, got periodic={cell.periodic}")
-            n, s = self.north, self.south
-            if not n:
-                raise GeometryError(f"the packing has no North fibres (none within {self.north_band:g} µm of "
-                                    f"y = {cell.Ly:g} µm): the platen grips nothing")
-            if not s:
-                raise GeometryError(f"the packing has no South fibres (none within {self.south_band:g} µm of y = 0)")
-            both = set(n) & set(s)
-            if both:
-                raise GeometryError(f"fibres {sorted(both)} are in both the North and the South set: the cell is "
-                                    "too thin for the bands")
-        else:
-            if cell.periodic != (True, True):
-                raise ValueError(f"the periodic loading needs a cell periodic in x and y, got periodic={cell.periodic}")
-
-    @property
-    def north(self) -> list[int]:
-        """Indices of the North fibres (platens mode)."""
-        c = self.cell
-        return [k for k, f in enumerate(c.fibres) if f.y + f.r >= c.Ly - self.north_band]
-
-    @property
-    def south(self) -> list[int]:
-        """Indices of the South fibres (platens mode)."""
-        return [k for k, f in enumerate(self.cell.fibres) if f.y - f.r <= self.south_band]
-
-    @property
-    def free(self) -> list[int]:
-        """Fibres whose velocity the melt and the springs decide."""
-        if self.loading == "periodic":
-            return list(range(len(self.cell.fibres)))
-        fixed = set(self.north) | set(self.south)
-        return [k for k in range(len(self.cell.fibres)) if k not in fixed]
-
-    @property
-    def spring_fibres(self) -> list[int]:
-        """Fibres with springs (the paper's 44 of 54): the free ones, and the North ones
-        if ``north_springs``; empty without springs."""
-        if not self.springs:
-            return []
-        if self.loading == "periodic":
-            return self.free
-        return sorted(self.free + (self.north if self.north_springs else []))
-
-    @property
-    def area(self) -> float:
-        """A_RVE = L_x × t, µm²."""
-        return self.cell.Lx * self.thickness
-
-    @property
-    def d_avg(self) -> float:
-        """Mean fibre diameter, µm."""
-        return float(np.mean([f.d for f in self.cell.fibres])) if self.cell.fibres else float("nan")
-
-    @property
-    def dP_req(self) -> float:
-        """ΔP_req = F_s/(d_avg t), Pa: the pressure difference across a fibre that
-        overcomes its spring."""
-        return self.F_s / (self.d_avg * self.thickness) * _TAU_UNIT
-
-    def describe(self) -> dict:
-        d = {k: v for k, v in asdict(self).items() if k != "cell"}
-        d["cell"] = self.cell.describe()
-        d["north"], d["south"] = (self.north, self.south) if self.loading == "platens" else ([], [])
-        d["spring_fibres"] = self.spring_fibres
-        return d
-
-
-@dataclass
-class RVEResult:
-    """An RVE sweep: one entry per rate (first axis), per fibre (second axis).
-
-    Per rate: ``gamma_dot`` (1/s), ``tau_RVE``, ``tau_fric`` (Pa), ``eta_RVE`` (Pa·s),
-    ``R_f``, ``f_move``, ``pressure_stats`` (see :data:`PRESSURE_STATS`), ``P_min``
-    (|P|_min, the −3σ value of the lower of the two signs, Pa), ``banded`` (|P|_min ≤
-    ΔP_req, the paper's criterion for shear banding), ``n_sliding``.
-    Per rate and fibre: ``U`` (velocity at the measurement, µm/s, (…, 2)),
-    ``displacement`` (µm, (…, 2)), ``sliding`` (x- and y-spring at F_s, (…, 2)),
-    ``moved`` (the x-spring reached F_s at some step), ``spring_force`` (force of the
-    springs on the fibre, µN per µm, (…, 2)), ``D_p``, ``D_s`` (x pressure and
-    skin-friction drag of the melt on the fibre, µN per µm).
-    """
-
-    setup: dict
-    law: dict
-    analysis: str
-    gamma_dot: np.ndarray
-    tau_RVE: np.ndarray
-    tau_fric: np.ndarray
-    eta_RVE: np.ndarray
-    R_f: np.ndarray
-    f_move: np.ndarray
-    n_sliding: np.ndarray
-    pressure_stats: np.ndarray
-    P_min: np.ndarray
-    banded: np.ndarray
-    U: np.ndarray
-    displacement: np.ndarray
-    sliding: np.ndarray
-    moved: np.ndarray
-    spring_force: np.ndarray
-    D_p: np.ndarray
-    D_s: np.ndarray
-    dP_req: float = float("nan")
-    mesh: dict = field(default_factory=dict)
-    provenance: dict = field(default_factory=dict)
-    wall_s: dict = field(default_factory=dict)
-
-    ARRAYS = ("gamma_dot", "tau_RVE", "tau_fric", "eta_RVE", "R_f", "f_move", "n_sliding", "pressure_stats", "P_min",
-              "banded", "U", "displacement", "sliding", "moved", "spring_force", "D_p", "D_s")
-    UNITS = {"gamma_dot": "1/s", "tau_RVE": "Pa", "tau_fric": "Pa", "eta_RVE": "Pa s", "R_f": "1", "f_move": "1",
-             "n_sliding": "1", "pressure_stats": "1, log10(Pa), log10(Pa) per sign", "P_min": "Pa", "banded": "bool",
-             "U": "um/s", "displacement": "um", "sliding": "bool", "moved": "bool", "spring_force": "uN/um",
-             "D_p": "uN/um", "D_s": "uN/um"}
-
-    def at(self, rate: float) -> dict:
-        """The per-rate scalars at the rate closest to ``rate`` (1/s)."""
-        i = int(np.argmin(np.abs(np.log(self.gamma_dot / rate))))
-        return {k: getattr(self, k)[i].item() for k in ("gamma_dot", "tau_RVE", "tau_fric", "eta_RVE", "R_f",
-                                                         "f_move", "n_sliding", "P_min", "banded")}
-
-    def last_to_move(self) -> list[tuple[int, float]]:
-        """Spring fibres in the order they first slide in x with rising rate: (fibre,
-        the first rate at which it slides), latest last; fibres that never slide get
-        rate inf."""
-        out = []
-        for k in self.setup["spring_fibres"]:
-            idx = np.nonzero(self.moved[:, k])[0]
-            out.append((k, float(self.gamma_dot[idx[0]]) if idx.size else math.inf))
-        return sorted(out, key=lambda kv: kv[1])
-
-    META = ("setup", "law", "mesh", "provenance", "wall_s")
-
-    def save(self, path) -> None:
-        """Write to HDF5 atomically (one dataset per quantity with its unit; setup, law,
-        mesh, provenance and wall times as JSON attributes; the content digest).
-
-        Raises:
-            micro.io.WriteError: the file cannot be written (a full disk, a read-only
-                folder), naming it.
-        """
-        from .io import write_h5_record
-
-        write_h5_record(path, "cfpeek.rve", arrays={k: getattr(self, k) for k in self.ARRAYS}, units=self.UNITS,
-                        meta={k: getattr(self, k) for k in self.META},
-                        attrs={"analysis": self.analysis, "dP_req": self.dP_req})
-
-    @classmethod
-    def load(cls, path, *, require_digest: bool = False) -> "RVEResult":
-        """Read a file written by :meth:`save` (h5py and numpy only), checked: its
-        content digest (``require_digest``: there must be one, as in a cache entry)
-        and :meth:`problem`.
-
-        Raises:
-            FileNotFoundError: no such file.
-            micro.errors.DataError: not an RVE record, changed after it was written,
-                or implausible values (naming the file and the quantity).
-        """
-        from .errors import DataError
-        from .io import read_h5_record
-
-        try:
-            d = read_h5_record(path, "cfpeek.rve", arrays=cls.ARRAYS, meta=cls.META, attrs=("analysis", "dP_req"),
-                               require_digest=require_digest)
-        except KeyError as e:
-            raise DataError(path, f"incomplete RVE record ({e.args[0] if e.args else e})") from None
-        d["analysis"], d["dP_req"] = str(d["analysis"]), float(d["dP_req"])
-        res = cls(**d)
-        problem = res.problem()
-        if problem is not None:
-            raise DataError(path, problem)
-        return res
-
-    def problem(self) -> str | None:
-        """What makes this result implausible (None if nothing): arrays of the wrong
-        shape or type, non-finite values, rates not positive or repeated, and the
-        identities a sweep satisfies: η_RVE γ̇ = τ_RVE, R_f τ_RVE = τ_fric, f_move = the
-        fraction of spring fibres that moved, n_sliding = the number that moved,
-        f_move and the pressure area fractions in [0, 1], P_min ≥ 0, ``banded`` = (P_min
-        ≤ ΔP_req) for the platens (identities to a relative 1e-9)."""
-        try:
-            return self._problem()
-        except (KeyError, TypeError, ValueError, IndexError) as e:
-            return f"malformed RVE result ({type(e).__name__}: {e})"
-
-    def _problem(self) -> str | None:
-        from .rates import same_rate
-
-        if self.analysis not in ("quasi-steady", "transient"):
-            return f"analysis is {self.analysis!r}, not 'quasi-steady' or 'transient'"
-        nf = int(self.setup["cell"]["n_fibres"])
-        sf = [int(k) for k in self.setup["spring_fibres"]]
-        if any(not 0 <= k < nf for k in sf):
-            return f"spring fibres {sf} are not all among the {nf} fibres"
-        g = np.asarray(self.gamma_dot)
-        if g.ndim != 1 or g.size == 0:
-            return f"gamma_dot must be a non-empty list of rates, got shape {g.shape}"
-        n = g.size
-        shapes = {"pressure_stats": (n, len(PRESSURE_STATS)), "U": (n, nf, 2), "displacement": (n, nf, 2),
-                  "sliding": (n, nf, 2), "spring_force": (n, nf, 2), "moved": (n, nf), "D_p": (n, nf),
-                  "D_s": (n, nf)}
-        for k in self.ARRAYS:
-            a = np.asarray(getattr(self, k))
-            want = shapes.get(k, (n,))
-            if a.shape != want:
-                return f"{k} has shape {a.shape}, expected {want}"
-            kind = "b" if k in ("banded", "sliding", "moved") else "iu" if k == "n_sliding" else "f"
-            if a.dtype.kind not in kind:
-                return f"{k} has type {a.dtype}, expected {'bool' if kind == 'b' else 'int' if kind == 'iu' else 'float'}"
-            if kind == "f" and k != "pressure_stats" and not np.all(np.isfinite(a)):
-                return f"{k} is not finite at {_where(a, ~np.isfinite(a), g)}"
-        if np.any(g <= 0):
-            return f"gamma_dot holds a rate ≤ 0: {float(g[g <= 0][0])!r}"
-        for i in range(n - 1):
-            if np.any(same_rate(g[i + 1:], g[i])):
-                return f"gamma_dot holds the rate {g[i]:g} 1/s twice"
-        tau, eta, tf, Rf = (np.asarray(getattr(self, k)) for k in ("tau_RVE", "eta_RVE", "tau_fric", "R_f"))
-        scale = np.maximum(np.abs(tau), np.abs(eta * g))
-        bad = np.abs(eta * g - tau) > _RTOL * scale
-        if bad.any():
-            return f"eta_RVE is not tau_RVE / gamma_dot at {_where(eta, bad, g)}"
-        bad = np.where(tau != 0, np.abs(Rf * tau - tf) > _RTOL * np.maximum(np.abs(tau), np.abs(tf)), Rf != 0)
-        if bad.any():
-            return f"R_f is not tau_fric / tau_RVE at {_where(Rf, bad, g)}"
-        moved = np.asarray(self.moved)
-        fm = np.asarray(self.f_move)
-        want = moved[:, sf].mean(axis=1) if sf else np.zeros(n)
-        bad = np.abs(fm - want) > 1e-12
-        if bad.any():
-            return f"f_move is not the fraction of spring fibres that moved at {_where(fm, bad, g)}"
-        bad = np.asarray(self.n_sliding) != moved.sum(axis=1)
-        if bad.any():
-            return f"n_sliding is not the number of fibres that moved at {_where(self.n_sliding, bad, g)}"
-        ps = np.asarray(self.pressure_stats, dtype=float)
-        for c in (0, 3):
-            frac = ps[:, c]
-            bad = ~np.isfinite(frac) | (frac < 0) | (frac > 1 + _RTOL)
-            if bad.any():
-                return f"pressure_stats {PRESSURE_STATS[c]} is outside [0, 1] at {_where(frac, bad, g)}"
-            some = frac > 0
-            bad = some & ~(np.isfinite(ps[:, c + 1]) & np.isfinite(ps[:, c + 2]) & (ps[:, c + 2] >= 0))
-            if bad.any():
-                return f"pressure_stats {PRESSURE_STATS[c + 1]}/{PRESSURE_STATS[c + 2]} are not finite at " \
-                       f"{_where(ps[:, c + 1], bad, g)}"
-        pm = np.asarray(self.P_min)
-        if np.any(pm < 0):
-            return f"P_min is negative at {_where(pm, pm < 0, g)}"
-        if self.setup.get("loading") == "platens":
-            if not (math.isfinite(self.dP_req) and self.dP_req >= 0):  # 0 with F_s = 0
-                return f"dP_req is {self.dP_req!r}, not a pressure ≥ 0"
-            bad = np.asarray(self.banded) != (pm <= self.dP_req)
-            if bad.any():
-                return f"banded is not P_min <= dP_req at {_where(self.banded, bad, g)}"
-        return None
-
-
-#: Relative slack of the identities an RVE result is checked against (they hold to
-#: round-off: each is one floating-point operation when the result is made).
-_RTOL = 1e-9
-
-
-def _where(a, bad, g) -> str:
-    """'<value> at <rate> 1/s' for the first bad entry (over the first axis: the rate)."""
-    idx = np.argwhere(np.asarray(bad))[0]
-    v = np.asarray(a)[tuple(idx)]
-    v = v.item() if hasattr(v, "item") else v
-    return f"{float(g[idx[0]]):g} 1/s (value {v!r})"
-
 
 def _mesh_spec(mesh):
-    from .mesh import MeshSpec
-
+    """(preset name or 'custom', the MeshSpec) of a preset name, a MeshSpec or None
+    ('coarse')."""
     if mesh is None:
         mesh = "coarse"
     if isinstance(mesh, str):
         if mesh not in MESH_PRESETS:
             raise ValueError(f"unknown RVE mesh preset {mesh!r}; the presets are {sorted(MESH_PRESETS)}")
-        return mesh, MeshSpec(**MESH_PRESETS[mesh])
-    if isinstance(mesh, MeshSpec):
+        return mesh, meshing.MeshSpec(**MESH_PRESETS[mesh])
+    if isinstance(mesh, meshing.MeshSpec):
         return "custom", mesh
     raise TypeError(f"mesh must be a preset name {sorted(MESH_PRESETS)} or a MeshSpec, got {mesh!r}")
 
@@ -712,18 +372,18 @@ class RVEModel:
                 for k in st.north:
                     slide[k, 0] = mv[k] = True
                     spring[k, 0] = -st.F_s
-            tau = F_n4 / st.area * _TAU_UNIT
+            tau = F_n4 / st.area * TAU_UNIT
             sf = st.spring_fibres
-            tau_fric = (-spring[sf, 0].sum() / st.area * _TAU_UNIT) if sf else 0.0
+            tau_fric = (-spring[sf, 0].sum() / st.area * TAU_UNIT) if sf else 0.0
             f_move = float(mv[sf].mean()) if sf else 0.0
         else:
             # the macro stress that does the cell's work, Σ_xy γ̇ A = P_melt + P_springs: the
             # control nodes' reaction, less the power the springs' anchors (moving with
             # the affine shear) put in; the springs' share is their own dissipation
             vol = rate * st.cell.Lx * st.cell.Ly * st.thickness
-            tau = float(np.dot(w, b.macro[:, 0, 1])) - float(np.dot(z, frame)) / vol * _TAU_UNIT
+            tau = float(np.dot(w, b.macro[:, 0, 1])) - float(np.dot(z, frame)) / vol * TAU_UNIT
             p_springs = float(np.dot(z, c[1:] - frame))
-            tau_fric = p_springs / vol * _TAU_UNIT
+            tau_fric = p_springs / vol * TAU_UNIT
             sf = st.spring_fibres
             f_move = float(mv[sf].mean()) if sf else 0.0
         out["tau_RVE"][i] = tau
@@ -793,213 +453,88 @@ def run_rve(setup: RVESetup | None = None, *, law="maxwell", rates=DEFAULT_RATES
         model.close()
 
 
-def _inputs_key(setup: RVESetup, law: MeltLaw, mesh, analysis: str, n_steps: int) -> str:
-    """A digest of every input of one arrangement's sweep but the rates (each rate is a
-    run of its own, cached by :mod:`micro.rates`), and of the code that computes it
-    (:func:`~micro.provenance.code_digest` of this module: its source, the source of
-    every micro module it imports, the FE stack's versions)."""
-    import hashlib
-
-    from .provenance import code_digest
-
-    name, spec = _mesh_spec(mesh)
-    blob = json.dumps({"setup": setup.describe(), "law": law.parameters(), "mesh": asdict(spec),
-                       "analysis": analysis, "n_steps": int(n_steps) if analysis == "transient" else 0,
-                       "code": code_digest(__name__)}, sort_keys=True, default=float)
-    return hashlib.sha256(blob.encode()).hexdigest()[:20]
-
-
-_MESH_TAG = 7301
-
-
 def arrangement_file(label) -> str:
     """The file name of one arrangement's sweep: a seed's, or a named packing's."""
     return f"rve_seed{label}.h5" if isinstance(label, int) else f"rve_packing_{label}.h5"
 
 
+def _run_arrangement(setup, law, mesh, analysis, n_steps, show_progress, rates, comm, arrays) -> RVEResult:
+    """One arrangement's sweep over ``rates`` on ``comm`` (the sweep's ``compute``),
+    from the mesh ``arrays`` if they were made ahead."""
+    model = RVEModel(setup, law=law, mesh=mesh, analysis=analysis, n_steps=n_steps, comm=comm, mesh_arrays=arrays)
+    try:
+        return model.run(rates, show_progress=show_progress)
+    finally:
+        model.close()
+
+
 def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, analysis: str = "quasi-steady",
-                     n_steps: int = 20, setup_kw: dict | None = None, out_dir=None, group_size: int | None = None,
-                     comm=None, show_progress: bool = True, cells: dict | None = None):
+                     n_steps: int = 20, setup_kw: dict | None = None, out_dir=None, cache_dir=None,
+                     group_size: int | None = None, comm=None, show_progress: bool = True, cells: dict | None = None):
     """The sweep for several packings (one per seed, :func:`rve_cell`, and one per
-    entry of ``cells``), split over MPI.
+    entry of ``cells``), split over MPI, cached: :func:`micro.sweeps.run_sweep`.
 
     ``cells`` maps a name (letters, digits, '.', '_', '-') to a packing of one's own (a
     :class:`~micro.geometry.PeriodicCell`, e.g. from
     :func:`~micro.packing.read_packing_csv`); these run after the seeds, under their
     names (``rve_packing_<name>.h5``; the setup's ``seed`` is −1), and ``seeds`` may then
-    be empty. A packing's cache entry is keyed on its fibres, so a changed packing under
-    the same name is computed again.
+    be empty. An arrangement's key covers its fibres, so a changed packing under the
+    same name is computed again.
 
     The ranks of ``comm`` form groups of ``group_size`` (default: all ranks in one
-    group, which then splits each mesh); the groups take the seeds in turn. With
-    ``out_dir``, every arrangement is written as it completes (``rve_seed<N>.h5``,
-    atomically) with a digest of its inputs but the rates. A later call with the same
-    inputs loads it and computes only the rates it does not hold (merged into the file):
-    a rate is never computed twice, and an interrupted run resumes from the
-    arrangements it finished. (A new rate still costs the arrangement's mesh and
-    factorisation, which is most of an arrangement's time.)
+    group, which then splits each mesh); the groups take the arrangements in turn, and
+    idle groups mesh a partial last round's packings ahead. With ``out_dir``, every
+    arrangement is written as it completes (``rve_seed<N>.h5``, atomically) with the key
+    of its inputs but the rates; a later call with the same inputs loads it and computes
+    only the rates it lacks (merged into the file), so an interrupted run resumes. (A
+    new rate still costs the arrangement's mesh and factorisation, most of its time.)
+    ``cache_dir``, in place of ``out_dir``: a cache for any inputs, the arrangements of
+    these (``setup_kw``, law, mesh, analysis, ``n_steps``) in a folder of their own under
+    ``cache_dir/rve``.
 
     Returns:
         (results, info): the :class:`RVEResult` per seed, then per named packing (in the
         order given, on every rank), and {'computed': seeds (names) run at all,
-        'loaded': seeds (names) taken whole from ``out_dir``, 'rates_computed': {seed
-        (name): number of rates run}}.
+        'loaded': seeds (names) taken whole from the cache, 'rates_computed': {seed
+        (name): number of rates run}}, with ``cache_dir`` also 'cache': the folder.
     """
-    from pathlib import Path
-
-    from .collective import on_rank0, sendable
-    from .mesh import mesh_arrays
-    from .rates import merge_rates, missing_rates, select_rates
-
-    from .fe import MPI
+    from .fe import MPI  # the FE stack, when a sweep runs (importing this module stays light)
 
     comm = comm or MPI.COMM_WORLD
     seeds = [int(s) for s in seeds]
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"a seed is given twice: {seeds}")
-    # packings of one's own: from here on a "seed" is an arrangement's label, an int seed or a packing's name
     cells = dict(cells or {})
     for name, cell in cells.items():
         if not (isinstance(name, str) and name and all(ch.isalnum() or ch in "._-" for ch in name)):
             raise ValueError(f"a packing's name must be letters, digits, '.', '_' or '-', got {name!r}")
         if not isinstance(cell, PeriodicCell):
             raise ValueError(f"packing {name!r} must be a micro.geometry.PeriodicCell, got {type(cell).__name__}")
-    seeds = seeds + list(cells)
-    if not seeds:
+    labels = seeds + list(cells)  # an arrangement's label: an int seed or a packing's name
+    if not labels:
         raise ValueError("no seeds (and no packings) given")
-    gs = comm.size if group_size is None else int(group_size)
-    if gs < 1 or comm.size % gs:
-        raise ValueError(f"group_size must divide the {comm.size} ranks, got {group_size!r}")
-    n_groups = comm.size // gs
-    colour = comm.rank // gs
-    law_obj = resolve_law(law)
-    out_dir = Path(out_dir) if out_dir is not None else None
-    rates = np.atleast_1d(np.asarray(rates, dtype=float))
-    name, spec = _mesh_spec(mesh)
-    setups = {seed: RVESetup(cell=cells[seed], seed=-1, **(setup_kw or {})) if seed in cells else
-              RVESetup(cell=rve_cell(seed), seed=seed, **(setup_kw or {})) for seed in seeds}
-    keys = {seed: _inputs_key(setups[seed], law_obj, mesh, analysis, n_steps) for seed in seeds}
-    # what the cache holds, read once (by rank 0) for every seed; an entry that fails its
-    # checks (digest, identities, finite values) or was made by other inputs or other
-    # code is computed again, never used
-    def read_cache():  # on rank 0; a failure of its own (an unreadable folder) is raised on every rank
-        old = {}
-        for seed in seeds if out_dir is not None else ():
-            path = out_dir / arrangement_file(seed)
-            if path.is_file():
-                try:
-                    r = RVEResult.load(path, require_digest=True)
-                except Exception as e:  # noqa: BLE001 - an unusable cache file is recomputed, on every rank
-                    log.warning("arrangement %s: cache file %s is not usable (%s); computing it again", seed, path,
-                                e)
-                    continue
-                if r.provenance.get("inputs_key") == keys[seed]:
-                    old[seed] = r
-                else:
-                    log.info("arrangement %s: cache file %s was made by other inputs or another version of the "
-                             "code; computing it again", seed, path)
-        return old
-
-    old = on_rank0(comm, read_cache, share=True)
-    todo = {seed: missing_rates(old.get(seed), rates) for seed in seeds}
-    compute = [seed for seed in seeds if todo[seed].size]
-    # the groups take the packings to compute in turn; when the last round is partial,
-    # the groups it leaves idle mesh its packings at the start (gmsh is serial and a
-    # fifth of an arrangement's time), and hand the arrays over when the solving group
-    # has meshed its own first packing
-    solver_of = {seed: i % n_groups for i, seed in enumerate(compute)}
-    q, r = divmod(len(compute), n_groups)
-    ahead = {}  # seed -> the group that meshes it ahead
-    if q >= 1 and r:
-        for j, seed in enumerate(compute[q * n_groups:][: n_groups - r]):
-            ahead[seed] = r + j
-    sub = comm.Split(colour, comm.rank)
-    root_of = lambda g: g * gs  # noqa: E731  the world rank of group g's root
-    mine = {seed: select_rates(old[seed], rates) for seed in seeds if seed not in compute and comm.rank == 0}
-    computed, n_rates = [], {seed: 0 for seed in seeds if seed not in compute}
-    error = None
-    try:
-        # 1. meshes made ahead for other groups' last round (sent at once: the receiver
-        # takes them after meshing its own first packing)
-        stop = None
-        for seed, g in ahead.items():
-            if g == colour and sub.rank == 0:
-                if stop is None:
-                    try:
-                        arr = mesh_arrays(setups[seed].cell, spec)
-                    except BaseException as e:  # delivered, and raised where the packing is solved
-                        arr = e
-                    if not isinstance(arr, Exception) and isinstance(arr, BaseException):
-                        stop = arr  # interrupted: the group stops too, below
-                else:
-                    arr = stop  # after an interrupt: every solver waiting for a mesh is told
-                comm.send(sendable(arr) if isinstance(arr, BaseException) else arr, dest=root_of(solver_of[seed]),
-                          tag=_MESH_TAG)
-        # every rank of the group, whose other ranks wait for their root in the jobs below
-        stop = sub.bcast(None if stop is None else sendable(stop), root=0)
-        if stop is not None:
-            raise stop
-        received = {}
-        jobs = [seed for seed in compute if solver_of[seed] == colour]
-        for n, seed in enumerate(jobs):
-            arrays = None
-            if sub.rank == 0:
-                arrays = received.pop(seed, None)
-                if arrays is None:
-                    try:
-                        arrays = mesh_arrays(setups[seed].cell, spec)
-                    except BaseException as e:  # after the hand-over below: a sender never waits in vain;
-                        arrays = e  # an interrupt too is the group's, raised on every rank of it
-                if n == 0:
-                    for s2, g in ahead.items():
-                        if solver_of[s2] == colour:
-                            received[s2] = comm.recv(source=root_of(g), tag=_MESH_TAG)
-            failed = sub.bcast(arrays if isinstance(arrays, BaseException) else None, root=0)
-            if failed is not None:
-                raise failed
-            model = RVEModel(setups[seed], law=law_obj, mesh=mesh, analysis=analysis, n_steps=n_steps, comm=sub,
-                             mesh_arrays=arrays)
-            try:
-                res = model.run(todo[seed], show_progress=show_progress)
-            finally:
-                model.close()
-            res.provenance["inputs_key"] = keys[seed]
-            res.provenance["group"] = {"groups": n_groups, "ranks_per_group": gs,
-                                       "meshed_ahead_by_group": ahead.get(seed)}
-            res = merge_rates(old.get(seed), res)
-            res.provenance["inputs_key"] = keys[seed]
-            problem = None
-            if sub.rank == 0:  # the group's root writes and keeps it; its failure is the group's
-                try:
-                    if out_dir is not None:
-                        res.save(out_dir / arrangement_file(seed))
-                    mine[seed] = select_rates(res, rates)
-                    computed.append(seed)
-                    n_rates[seed] = int(todo[seed].size)
-                except Exception as e:  # noqa: BLE001
-                    problem = sendable(e)
-            problem = sub.bcast(problem, root=0)
-            if problem is not None:
-                raise problem
-    except BaseException as e:  # decided on every rank below, not left to hang the others (an interrupt too)
-        error = e
-    finally:
-        sub.Free()
-    parts = comm.allgather((mine, computed, n_rates, None if error is None else (comm.rank, sendable(error))))
-    errs = [p[3] for p in parts if p[3] is not None]
-    if any(isinstance(e, KeyboardInterrupt) for _, e in errs):
-        raise error if isinstance(error, KeyboardInterrupt) else KeyboardInterrupt()
-    if errs:
-        if error is not None:
-            raise error
-        rank, e = errs[0]
-        log.error("arrangement sweep failed on rank %d: %s: %s", rank, type(e).__name__, e)
-        raise e
-    allres, info = {}, {"computed": [], "loaded": [s for s in seeds if s not in compute], "rates_computed": {}}
-    for m, c, nr, _ in parts:
-        allres.update(m)
-        info["computed"] += c
-        info["rates_computed"].update(nr)
-    for seed in info["loaded"]:
-        log.info("arrangement %s: loaded from %s", seed, out_dir)
-    return [allres[s] for s in seeds], info
+    if out_dir is not None and cache_dir is not None:
+        raise ValueError("give out_dir or cache_dir, not both")
+    law = resolve_law(law)
+    kw = dict(setup_kw or {})
+    _, spec = _mesh_spec(mesh)
+    steps = int(n_steps) if analysis == "transient" else 0  # in the keys: a quasi-steady sweep takes no steps
+    if cache_dir is not None:
+        out_dir = Path(cache_dir) / "rve" / entry_key({"setup": kw, "law": law.parameters(), "mesh": asdict(spec),
+                                                       "analysis": analysis, "n_steps": steps})
+    entries = []
+    for label in labels:
+        setup = (RVESetup(cell=cells[label], seed=-1, **kw) if label in cells else
+                 RVESetup(cell=rve_cell(label), seed=label, **kw))
+        key = entry_key({"setup": setup.describe(), "law": law.parameters(), "mesh": asdict(spec),
+                         "analysis": analysis, "n_steps": steps}, code=__name__)
+        entries.append(SweepEntry(
+            label=label, name=f"arrangement {label}", key=key,
+            load=functools.partial(RVEResult.load, require_digest=True),
+            compute=functools.partial(_run_arrangement, setup, law, mesh, analysis, n_steps, show_progress),
+            path=None if out_dir is None else Path(out_dir) / arrangement_file(label),
+            mesh=functools.partial(meshing.mesh_arrays, setup.cell, spec)))
+    results, info = run_sweep(entries, rates, comm=comm, group_size=group_size)
+    if cache_dir is not None:
+        info["cache"] = str(out_dir)
+    return results, info

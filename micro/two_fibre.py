@@ -33,19 +33,26 @@ only if the FE forces on the two fibres balance, as they must in a periodic cell
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, replace
+from pathlib import Path
 
 import numpy as np
 
 from .calibration import resolve_law
-from .friction import Coulomb, ThresholdSpring
 from .checks import rates_array
+from .friction import Coulomb, ThresholdSpring
+from .mesh import MeshSpec
+from .rates import PAPER_RATES
+from .sweeps import SweepEntry, entry_key, run_sweep
+from .two_fibre_result import TwoFibreResult
+from .two_fibre_setup import TwoFibreSetup
 
-__all__ = ["TwoFibreSetup", "TwoFibreResult", "TwoFibreModel", "DEFAULT_RATES", "DEFAULT_MESH", "run_two_fibre",
-           "no_polymer_path"]
+__all__ = ["TwoFibreSetup", "TwoFibreResult", "TwoFibreModel", "DEFAULT_RATES", "DEFAULT_MESH", "MESH_PRESETS",
+           "VARIANTS", "run_two_fibre", "run_variants", "no_polymer_path"]
 
 log = logging.getLogger(__name__)
 
@@ -53,221 +60,45 @@ log = logging.getLogger(__name__)
 #: checks that they agree).
 _CFL_MAX = 0.25
 
-#: 13 rates log-spaced over 10⁻³ … 10³ 1/s, plus the paper's reference rates 0.5 and 4.
-DEFAULT_RATES = np.unique(np.concatenate([np.logspace(-3, 3, 13), [0.5, 4.0]]))
+#: The paper's 15 rates (:data:`micro.rates.PAPER_RATES`), 1/s.
+DEFAULT_RATES = PAPER_RATES
+
+#: Named meshes (h_max, h_min, gap_elements, order; µm). "default": the paper's 0.1 µm
+#: seed with 0.01 µm in the gap (docs/two_fibre.md has the convergence study); "coarse":
+#: twice as coarse, for quick runs.
+MESH_PRESETS = {
+    "coarse": {"h_max": 0.2, "h_min": 0.02, "gap_elements": 1.0, "order": 2},
+    "default": {"h_max": 0.1, "h_min": 0.01, "gap_elements": 1.0, "order": 2},
+}
+
+#: The default two-fibre mesh (the "default" preset).
+DEFAULT_MESH = MeshSpec(**MESH_PRESETS["default"])
+
+#: The variants of the two-fibre sweep (:func:`run_variants`, the scene's ``[two_fibre]
+#: variants``): name → (friction, analysis, fibre path).
+VARIANTS = {
+    "friction": ("coulomb", "quasi-steady", "aligned"),
+    "spring": ("spring", "quasi-steady", "aligned"),
+    "transient": ("coulomb", "transient", "aligned"),
+    "moving-path": ("coulomb", "transient", "moving"),
+}
+
+#: Rates a cached two-fibre sweep computes and saves at a time (an interrupted sweep
+#: resumes from the last ones saved).
+_CHUNK = 4
 
 
-@dataclass(frozen=True)
-class TwoFibreSetup:
-    """Parameters of the two-fibre model (µm, µN per µm).
-
-    Args:
-        d_f: fibre diameter (5 µm).
-        d_l: lateral spacing to the periodic neighbour (0.7 µm).
-        volume_fraction: sets the cell height (0.62).
-        d_cl: contact clearance, the surface gap in contact (0.01 µm).
-        F_N: normal force on fibre 2 (0.2 µN per µm), ≥ 0.
-        mu_f: Coulomb friction coefficient (0.05), ≥ 0.
-        friction: 'coulomb' (friction on) or 'spring' (friction off, threshold spring
-            on fibre 2 with F_s = μ_f F_N).
-        spring_travel: the travel over which the spring force rises (0.1 µm).
-        start_offset: how far left of alignment fibre 2 starts sliding, µm (0.5).
-        polymer: with melt (True) or friction only (False).
-    """
-
-    d_f: float = 5.0
-    d_l: float = 0.7
-    volume_fraction: float = 0.62
-    d_cl: float = 0.01
-    F_N: float = 0.2
-    mu_f: float = 0.05
-    friction: str = "coulomb"
-    spring_travel: float = 0.1
-    start_offset: float = 0.5
-    polymer: bool = True
-
-    def __post_init__(self):
-        for name in ("d_f", "d_l", "volume_fraction", "d_cl", "spring_travel", "start_offset"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be positive, got {v!r}")
-        for name in ("F_N", "mu_f"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be ≥ 0, got {v!r}")
-        if self.friction not in ("coulomb", "spring"):
-            raise ValueError(f"friction must be 'coulomb' or 'spring', got {self.friction!r}")
-        if self.start_offset >= self.d_f + self.d_cl:
-            raise ValueError(f"start_offset = {self.start_offset!r} µm is beyond the contact circle")
-
-    @property
-    def h_f(self) -> float:
-        """Centre distance at vertical alignment in contact, µm."""
-        return self.d_f + self.d_cl
-
-    @property
-    def area(self) -> float:
-        """A_TwoFibre = cell width × 1 µm, µm²."""
-        return self.d_f + self.d_l
-
-    @property
-    def F_s(self) -> float:
-        """Spring plateau μ_f F_N, µN per µm."""
-        return self.mu_f * self.F_N
-
-
-@dataclass
-class TwoFibreResult:
-    """Two-fibre sweep: one entry per rate (see the module docstring for signs).
-
-    Arrays: ``gamma_dot`` (1/s), ``v_s`` (µm/s), forces (µN per µm), ``d`` (µm, surface
-    gap at alignment), ``separation_rate`` (µm/s, > 0 when the melt lifts fibre 2),
-    ``eta`` (η_TwoFibre, Pa·s), ``in_contact`` (bool).
-    """
-
-    setup: TwoFibreSetup
-    law: dict | None
-    analysis: str
-    gamma_dot: np.ndarray
-    v_s: np.ndarray
-    F_x: np.ndarray
-    F_x_FM: np.ndarray
-    F_x_FF: np.ndarray
-    F_y_FM: np.ndarray
-    F_y_FF: np.ndarray
-    F_N_check: np.ndarray
-    d: np.ndarray
-    separation_rate: np.ndarray
-    in_contact: np.ndarray
-    eta: np.ndarray
-    mesh: dict = field(default_factory=dict)
-    provenance: dict = field(default_factory=dict)
-    wall_s: float = 0.0
-
-    ARRAYS = ("gamma_dot", "v_s", "F_x", "F_x_FM", "F_x_FF", "F_y_FM", "F_y_FF", "F_N_check", "d",
-              "separation_rate", "in_contact", "eta")
-    UNITS = {"gamma_dot": "1/s", "v_s": "um/s", "F_x": "uN/um", "F_x_FM": "uN/um", "F_x_FF": "uN/um",
-             "F_y_FM": "uN/um", "F_y_FF": "uN/um", "F_N_check": "uN/um", "d": "um", "separation_rate": "um/s",
-             "in_contact": "bool", "eta": "Pa s"}
-
-    @property
-    def friction_only_force(self) -> float:
-        """F_x without polymer: μ_f F_N (or F_s), µN per µm."""
-        return self.setup.F_s
-
-    def at(self, rate: float) -> dict:
-        """Every quantity at the rate closest to ``rate`` (1/s)."""
-        i = int(np.argmin(np.abs(np.log(self.gamma_dot / rate))))
-        return {k: getattr(self, k)[i].item() for k in self.ARRAYS}
-
-    def save(self, path) -> None:
-        """Write to HDF5 (atomically): one dataset per quantity with its unit, the
-        setup, law, mesh and provenance as JSON attributes, the content digest.
-
-        Raises:
-            micro.io.WriteError: the file cannot be written (a full disk, a read-only
-                folder), naming it.
-        """
-        from .io import write_h5_record
-
-        write_h5_record(path, "cfpeek.two_fibre", arrays={k: getattr(self, k) for k in self.ARRAYS}, units=self.UNITS,
-                        meta={"setup": asdict(self.setup), "law": self.law, "mesh": self.mesh,
-                              "provenance": self.provenance},
-                        attrs={"analysis": self.analysis, "wall_s": self.wall_s})
-
-    @classmethod
-    def load(cls, path, *, require_digest: bool = False) -> "TwoFibreResult":
-        """Read a file written by :meth:`save` (h5py and numpy only), checked: its
-        content digest (``require_digest``: there must be one, as in a cache entry)
-        and :meth:`problem`.
-
-        Raises:
-            FileNotFoundError: no such file.
-            micro.errors.DataError: not a two-fibre record, changed after it was
-                written, or implausible values (naming the file and the quantity).
-        """
-        from .errors import DataError
-        from .io import read_h5_record
-
-        try:
-            d = read_h5_record(path, "cfpeek.two_fibre", arrays=cls.ARRAYS,
-                               meta=("setup", "law", "mesh", "provenance"), attrs=("analysis", "wall_s"),
-                               require_digest=require_digest)
-        except KeyError as e:
-            raise DataError(path, f"incomplete two-fibre record ({e.args[0] if e.args else e})") from None
-        try:
-            d["setup"] = TwoFibreSetup(**d["setup"])
-        except (TypeError, ValueError) as e:
-            raise DataError(path, f"the setup is not a two-fibre setup ({e})") from None
-        d["analysis"], d["wall_s"] = str(d["analysis"]), float(d["wall_s"])
-        res = cls(**d)
-        problem = res.problem()
-        if problem is not None:
-            raise DataError(path, problem)
-        return res
-
-    def problem(self) -> str | None:
-        """What makes this result implausible (None if nothing): arrays of the wrong
-        shape or type, non-finite values, rates not positive or repeated, and what a
-        sweep satisfies by construction: v_s = γ̇ h_f, η = (F_x/A)/γ̇, d = d_cl,
-        F_y,FF ≥ 0 with ``in_contact`` = (F_y,FM ≤ F_N), a separation rate ≥ 0, and the
-        friction F_x,FF = μ_f F_y,FF (Coulomb; relative 1e-9)."""
-        from .rates import same_rate
-
-        if self.analysis not in ("quasi-steady", "transient"):
-            return f"analysis is {self.analysis!r}, not 'quasi-steady' or 'transient'"
-        g = np.asarray(self.gamma_dot)
-        if g.ndim != 1 or g.size == 0:
-            return f"gamma_dot must be a non-empty list of rates, got shape {g.shape}"
-        for k in self.ARRAYS:
-            a = np.asarray(getattr(self, k))
-            if a.shape != g.shape:
-                return f"{k} has shape {a.shape}, expected {g.shape}"
-            if k == "in_contact":
-                if a.dtype.kind != "b":
-                    return f"in_contact has type {a.dtype}, expected bool"
-            elif a.dtype.kind != "f":
-                return f"{k} has type {a.dtype}, expected float"
-            elif not np.all(np.isfinite(a)):
-                return f"{k} is not finite at {_where(a, ~np.isfinite(a), g)}"
-        if np.any(g <= 0):
-            return f"gamma_dot holds a rate ≤ 0: {float(g[g <= 0][0])!r}"
-        for i in range(g.size - 1):
-            if np.any(same_rate(g[i + 1:], g[i])):
-                return f"gamma_dot holds the rate {g[i]:g} 1/s twice"
-        st = self.setup
-
-        def off(a, b):  # a ≠ b beyond round-off, relative to their size
-            a, b = np.asarray(a, dtype=float), np.broadcast_to(np.asarray(b, dtype=float), np.shape(a))
-            return np.abs(a - b) > _RTOL * np.maximum(np.abs(a), np.abs(b))
-
-        checks = (("v_s", off(self.v_s, g * st.h_f), "is not gamma_dot h_f"),
-                  ("eta", off(self.eta * g, self.F_x / st.area * 1e6), "is not (F_x / A) / gamma_dot"),
-                  ("d", off(self.d, st.d_cl), "is not the clearance d_cl"),
-                  ("F_y_FF", np.asarray(self.F_y_FF) < 0, "is negative (a contact force pushes)"),
-                  ("in_contact", np.asarray(self.in_contact) != (np.asarray(self.F_y_FM) <= st.F_N),
-                   "is not F_y_FM <= F_N"),
-                  # (a secant or linear solve's answer: negative beyond round-off of v_s)
-                  ("separation_rate", np.asarray(self.separation_rate) < -1e-9 * np.abs(np.asarray(self.v_s)),
-                   "is negative (fibre 2 leaves fibre 1)"))
-        if st.friction == "coulomb":
-            checks += (("F_x_FF", off(self.F_x_FF, st.mu_f * np.asarray(self.F_y_FF)), "is not mu_f F_y_FF"),)
-        for k, bad, what in checks:
-            if np.any(bad):
-                return f"{k} {what} at {_where(getattr(self, k), bad, g)}"
-        return None
-
-
-#: Relative slack of the identities a two-fibre result is checked against (each is one
-#: or two floating-point operations when the result is made).
-_RTOL = 1e-9
-
-
-def _where(a, bad, g) -> str:
-    """'<rate> 1/s (value <value>)' for the first bad entry."""
-    i = int(np.argmax(np.asarray(bad)))
-    v = np.asarray(a)[i]
-    return f"{float(g[i]):g} 1/s (value {v.item()!r})"
+def _mesh_spec(mesh) -> MeshSpec:
+    """The MeshSpec of a preset name, a MeshSpec or None (:data:`DEFAULT_MESH`)."""
+    if mesh is None:
+        return DEFAULT_MESH
+    if isinstance(mesh, str):
+        if mesh not in MESH_PRESETS:
+            raise ValueError(f"unknown two-fibre mesh preset {mesh!r}; the presets are {sorted(MESH_PRESETS)}")
+        return MeshSpec(**MESH_PRESETS[mesh])
+    if isinstance(mesh, MeshSpec):
+        return mesh
+    raise TypeError(f"mesh must be a preset name {sorted(MESH_PRESETS)} or a MeshSpec, got {mesh!r}")
 
 
 def _contact_and_friction(setup: TwoFibreSetup, Fy_FM: float):
@@ -292,7 +123,8 @@ class TwoFibreModel:
         law: a :class:`~micro.melt.MeltLaw` or the name of a shipped PEEK law
             ('maxwell', the paper's linear PRF, by default; 'cross'; 'carreau-yasuda').
             Not used without polymer.
-        mesh: a :class:`~micro.mesh.MeshSpec` (default :data:`DEFAULT_MESH`).
+        mesh: a :class:`~micro.mesh.MeshSpec` or a preset name (:data:`MESH_PRESETS`; default
+            :data:`DEFAULT_MESH`).
         analysis: 'quasi-steady' (one instant at vertical alignment, viscous) or
             'transient' (step 2 followed in time from rest: fibre 2 driven at v_s for
             the sliding time t_s = start_offset/v_s on the aligned configuration, the
@@ -334,7 +166,7 @@ class TwoFibreModel:
         self.setup = setup
         self.analysis = analysis
         self.law = resolve_law(law) if setup.polymer else None
-        self.mesh_spec = DEFAULT_MESH if mesh is None else mesh
+        self.mesh_spec = _mesh_spec(mesh)
         self.comm = comm
         self.solver_options = solver_options or {}
         self._solver = None
@@ -656,6 +488,61 @@ def run_two_fibre(setup: TwoFibreSetup = TwoFibreSetup(), *, law="maxwell", rate
         model.close()
 
 
+def run_variants(variants, setup: TwoFibreSetup = TwoFibreSetup(), *, law="maxwell", rates=DEFAULT_RATES, mesh=None,
+                 n_steps: int = 5, cache_dir=None, comm=None, show_progress: bool = True) -> tuple[dict, dict]:
+    """The two-fibre sweep of several variants (names of :data:`VARIANTS`; each sets the
+    friction, the analysis and the fibre path of ``setup``), cached:
+    :func:`micro.sweeps.run_sweep`, the mesh split over the ranks of ``comm``.
+
+    With ``cache_dir``, each variant is kept in a file of its own under
+    ``cache_dir/two_fibre`` (named by the variant and a digest of its inputs, keyed on
+    them and on the code), saved every few rates as they come: a later call computes only
+    the rates it lacks, and an interrupted sweep resumes. The variants of one analysis
+    and path share one model (its mesh and factorisation). Without polymer the transient
+    variants are left out: without melt there is nothing in time to follow.
+
+    Returns:
+        ({variant: TwoFibreResult over exactly ``rates``}, {variant: {'rates_computed',
+        'rates_cached', 'cache': its file or None}}), on every rank.
+    """
+    unknown = [v for v in variants if v not in VARIANTS]
+    if unknown:
+        raise ValueError(f"unknown two-fibre variants {unknown}; the variants are {list(VARIANTS)}")
+    rates = np.atleast_1d(np.asarray(rates, dtype=float))
+    law = resolve_law(law) if setup.polymer else None
+    spec = _mesh_spec(mesh) if setup.polymer else None  # without melt there is no mesh to make
+    models = {}  # (analysis, path) -> the model its variants share
+
+    def compute(friction, analysis, path, part, group, _mesh):  # (the model meshes)
+        if (analysis, path) not in models:
+            models[analysis, path] = TwoFibreModel(setup, law=law, mesh=spec, analysis=analysis, n_steps=n_steps,
+                                                   path=path, comm=group)
+        return models[analysis, path].run(part, friction=friction, show_progress=show_progress)
+
+    entries = []
+    for v in variants:
+        friction, analysis, path = VARIANTS[v]
+        if not setup.polymer and analysis == "transient":
+            continue
+        inputs = {"two_fibre": asdict(replace(setup, friction=friction)), "law": law.parameters() if law else None,
+                  "mesh": asdict(spec) if spec else None, "analysis": analysis, "path": path,
+                  "n_steps": int(n_steps) if analysis == "transient" else 0}
+        entries.append(SweepEntry(
+            label=v, name=f"two-fibre variant {v!r}", key=entry_key(inputs, code=__name__),
+            load=functools.partial(TwoFibreResult.load, require_digest=True),
+            compute=functools.partial(compute, friction, analysis, path), chunk=_CHUNK,
+            path=None if cache_dir is None else Path(cache_dir) / "two_fibre" / f"{v}_{entry_key(inputs)}.h5"))
+    try:
+        results, info = run_sweep(entries, rates, comm=comm)
+    finally:
+        for m in models.values():
+            m.close()
+    done = info["rates_computed"]
+    return (dict(zip([e.label for e in entries], results)),
+            {e.label: {"rates_computed": done[e.label], "rates_cached": int(rates.size - done[e.label]),
+                       "cache": None if e.path is None else str(e.path)} for e in entries})
+
+
 def _lift_off(solver, setup, v, M, case):
     """Secant iteration on fibre 2's y velocity until the melt lift equals F_N."""
     def lift(uy):
@@ -696,9 +583,3 @@ def no_polymer_path(setup: TwoFibreSetup, x) -> dict:
     u = x - x[0]
     spring = ThresholdSpring(setup.F_s, setup.spring_travel).force(u) - FN * np.tan(th)
     return {"x": x, "theta": th, "F_x_coulomb": coul, "F_x_spring": spring}
-
-
-from .mesh import MeshSpec  # noqa: E402  (light: a dataclass; the FE stack loads lazily)
-
-#: The default two-fibre mesh (see docs/two_fibre.md for the convergence study).
-DEFAULT_MESH = MeshSpec(h_max=0.1, h_min=0.01, gap_elements=1.0, order=2)
