@@ -66,10 +66,9 @@ from pathlib import Path
 import numpy as np
 
 from micro.errors import InputError
+from micro.rates import PAPER_RATES  # the paper's 15 rates (1/s), as the micro experiments' defaults
 
 __all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "override", "builtin_scenes", "builtin_path", "expand_rates", "PAPER_RATES"]
-
-PAPER_RATES = np.unique(np.concatenate([np.logspace(-3, 3, 13), [0.5, 4.0]]))  # = micro's DEFAULT_RATES
 
 
 class SceneError(InputError):
