@@ -40,6 +40,10 @@ Analyses (``analysis``):
   displacement is integrated but the mesh is not moved (small-displacement analysis;
   docs/rve.md states what that leaves out).
 
+Sweeps: :func:`run_rve` on one packing; :func:`run_arrangements` on several, cached and
+split over MPI (:mod:`micro.sweeps`). The parameters live in :mod:`micro.rve_setup`, the
+record of a sweep in :mod:`micro.rve_result`; both are importable from here.
+
 Units: µm, µm/s, 1/s, µN per µm of fibre (the paper's; t = 1 µm nominal thickness), Pa.
 """
 

@@ -53,7 +53,7 @@ class RVESetup:
         strain: the strain amplitude γ_RVE at which everything is measured (0.05), > 0.
         north_band, south_band: a fibre whose surface comes within this distance of the
             North (South) side belongs to the North (South) set, µm.
-        north_springs: the North fibres carry springs too (True, see the module docstring).
+        north_springs: the North fibres carry springs too (True; :mod:`micro.rve` says why).
         rotation: 'prevented' (the paper) or 'free' (torque-free fibres).
         spring_travel: δ_s, the travel over which a spring's force rises to F_s in the
             transient analysis, µm (the paper: 0.1); the quasi-steady analysis uses the

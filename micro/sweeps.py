@@ -127,6 +127,7 @@ def _read_cache(entries) -> dict:
 
 
 def _chunks(rates: np.ndarray, chunk: int | None) -> list:
+    """``rates`` in pieces of at most ``chunk`` (as even as they come), or whole."""
     return [rates] if chunk is None else np.array_split(rates, max(1, int(np.ceil(rates.size / chunk))))
 
 
@@ -142,8 +143,8 @@ def run_sweep(entries, rates, *, comm=None, group_size: int | None = None):
         run}}.
 
     Raises:
-        ValueError: two entries with one label, or a ``group_size`` that does not divide
-            the ranks.
+        ValueError: two entries with one label, no rates, or a ``group_size`` that does
+            not divide the ranks.
         the first failure of any rank (an interrupt first), on every rank.
     """
     entries = list(entries)
@@ -161,16 +162,16 @@ def run_sweep(entries, rates, *, comm=None, group_size: int | None = None):
     colour = world.rank // gs
     old = on_rank0(comm, lambda: _read_cache(entries), share=True)
     todo = {e.label: missing_rates(old.get(e.label), rates) for e in entries}
-    compute = [e for e in entries if todo[e.label].size]
+    pending = [e for e in entries if todo[e.label].size]
     # the groups take the entries to compute in turn; when the last round is partial,
     # the groups it leaves idle mesh its entries at the start (gmsh is serial and a
     # fifth of an RVE arrangement's time), and hand the arrays over when the solving
     # group has meshed its own first entry
-    solver_of = {e.label: i % n_groups for i, e in enumerate(compute)}
-    q, r = divmod(len(compute), n_groups)
+    solver_of = {e.label: i % n_groups for i, e in enumerate(pending)}
+    q, r = divmod(len(pending), n_groups)
     ahead = {}  # label -> the group that meshes it ahead (group g's root: world rank g * gs)
     if q >= 1 and r:
-        for j, e in enumerate(compute[q * n_groups:][: n_groups - r]):
+        for j, e in enumerate(pending[q * n_groups:][: n_groups - r]):
             if e.mesh is not None:
                 ahead[e.label] = r + j
     group = world if n_groups == 1 else world.Split(colour, world.rank)
@@ -204,7 +205,7 @@ def run_sweep(entries, rates, *, comm=None, group_size: int | None = None):
             raise stop
         # 2. this group's entries: mesh, compute chunk by chunk, merge, save
         received = {}
-        jobs = [e for e in compute if solver_of[e.label] == colour]
+        jobs = [e for e in pending if solver_of[e.label] == colour]
         for n, e in enumerate(jobs):
             arrays = None
             if group.rank == 0:

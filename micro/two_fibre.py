@@ -29,6 +29,11 @@ Signs of the reported forces (µN per µm of fibre):
 F_x and F_N_check are computed from the forces on fibre 1 (its melt force and the
 contact), so ``F_x = F_x_FM + F_x_FF`` and ``F_N_check = F_N`` are real checks: they hold
 only if the FE forces on the two fibres balance, as they must in a periodic cell.
+
+Sweeps: :func:`run_two_fibre` runs one model; :func:`run_variants` runs the friction,
+spring, transient and moving-path variants (:data:`VARIANTS`), cached (:mod:`micro.sweeps`).
+The parameters live in :mod:`micro.two_fibre_setup`, the record of a sweep in
+:mod:`micro.two_fibre_result`; both are importable from here.
 """
 
 from __future__ import annotations

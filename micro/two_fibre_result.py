@@ -24,7 +24,7 @@ __all__ = ["TwoFibreResult"]
 
 @dataclass
 class TwoFibreResult:
-    """Two-fibre sweep: one entry per rate (see the module docstring for signs).
+    """Two-fibre sweep: one entry per rate (:mod:`micro.two_fibre` gives the signs).
 
     Arrays: ``gamma_dot`` (1/s), ``v_s`` (µm/s), forces (µN per µm), ``d`` (µm, surface
     gap at alignment), ``separation_rate`` (µm/s, > 0 when the melt lifts fibre 2),
