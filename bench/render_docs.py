@@ -387,7 +387,54 @@ def rve() -> str:
                   + "; ".join(f"{n} steps: " + " / ".join(f"{v:.5g}" for v in vals) for n, vals in st.items())
                   + "; 20 steps: " + " / ".join(f"{v:.5g}" for v in conv["levels"][0]["eta_transient"]) + ".", "",
                   "![error against run time](rve_convergence.png)", ""]
+    L += rve_ingredients_section()
     return "\n".join(L)
+
+
+def rve_ingredients_section() -> list[str]:
+    """The RVE page's section on which ingredient does what (issue 15, item 6)."""
+    ing = load("rve_ingredients")
+    if ing is None or "rows" not in ing:
+        return []
+    cmd = f".venv/bin/python bench/rve_ingredients.py --mesh {ing['mesh']}"
+    L = ["## Which ingredient does what (the fixed packing)", "",
+         f"Each ingredient the library has, switched on alone and then together, over the arrangements of seeds "
+         f"{', '.join(str(x) for x in ing['seeds'])} at the `{ing['mesh']}` mesh: `{cmd}` → "
+         "`bench/results/rve_ingredients.json`. γ̇3: where the mean f_move reaches 0.955; τ_y,max: τ_RVE there; the "
+         "melt's share: 1 − R_f there; η ratio over the PRF law's η₀ "
+         f"({ing['eta_PEEK_Pa_s']:.1f} Pa·s). The transient rows step the ramp to 5 % in {ing['steps']} steps. "
+         "Nothing is fitted: the sensitivity rows change one of the paper's parameters by a factor of two to show "
+         "how strongly the answer depends on it. The paper: γ̇3 ≈ 4 1/s, f_move ≈ 0.25 / 0.63 / 0.955 at "
+         "0.01 / 0.5 / 4 1/s, η_RVE/η_PEEK ≈ 10.", "",
+         "| row | analysis | γ̇3 (1/s) | τ_y,max (kPa) | melt's share | f_move 0.01 / 0.5 / 4 | last movers "
+         "(seed: rate) | η/η_PEEK at 10 / 100 1/s |", "|---|---|---|---|---|---|---|---|"]
+    for name, r in ing["rows"].items():
+        fm = r["f_move_at"]
+        last = "; ".join(f"{x['seed']}: {x['rate_1_per_s']:g}" for x in r["last_movers"])
+        ev = r["eta_over_eta_PEEK_at"]
+        L.append(f"| {name} | {r['analysis']} | {r['rate_y_max_1_per_s']:.3g} | {r['tau_y_max_Pa'] / 1e3:.3g} | "
+                 f"{r['melt_share_of_tau_y_max']:.3f} | {fm['0.01']:.3f} / {fm['0.5']:.3f} / {fm['4']:.3f} | {last} | "
+                 f"{ev['10']:.1f} / {ev['100']:.1f} |")
+    st = ing.get("steps", {})
+    if st:
+        L += ["", f"Step ladder of the transient rows (seed {next(iter(st.values()))['seed']}): f_move at 0.5 and 4 1/s, "
+              "and the relative difference of τ_RVE at 0.5 and 4 1/s to the finest ladder step:", "",
+              "| row | steps | f_move 0.5 | f_move 4 | τ diff 0.5 | τ diff 4 |", "|---|---|---|---|---|---|"]
+        for name, v in st.items():
+            for j, n in enumerate(v["n_steps"]):
+                L.append(f"| {name} | {n} | {v['f_move_at']['0.5'][j]:.3f} | {v['f_move_at']['4'][j]:.3f} | "
+                         f"{v['tau_rel_diff_to_finest_at']['0.5'][j]:.1e} | {v['tau_rel_diff_to_finest_at']['4'][j]:.1e} |")
+    gp = ing.get("gaps")
+    if gp:
+        L += ["", f"### The viscous level on meshes refined inside the gaps (seed {gp['seed']}, no springs, "
+              f"narrowest gap {gp['narrowest_gap_um']:.4f} µm)", "",
+              "| h_max (µm) | h_min (µm) | elements across a gap | triangles | η/η_PEEK at 10 1/s | wall (s) |",
+              "|---|---|---|---|---|---|"]
+        for r in gp["rungs"]:
+            L.append(f"| {r['h_max_um']:g} | {r['h_min_um']:g} | {r['gap_elements']:g} | {r['triangles']} | "
+                     f"{r['eta_over_eta_PEEK'][0]:.3f} | {r['wall_s']:.1f} |")
+    L.append("")
+    return L
 
 
 def macro() -> str:
@@ -528,6 +575,28 @@ def fe_squeeze() -> str:
     return "\n".join(L)
 
 
+def refactor() -> str:
+    """The comparison of the benchmarks' numbers with a revision before a refactoring."""
+    r = load("compare_results")
+    if r is None:
+        return ""
+    L = ["# The numbers after the foundation refactoring (issue 14)", "",
+         f"Every benchmark above was run again on the refactored code, and its numbers compared with those "
+         f"committed at revision `{r['base']}` by `.venv/bin/python bench/compare_results.py --base {r['base']}` "
+         "(`bench/results/compare_results.json`): every number of the JSON figures and the HDF5 result files but "
+         "the timings, memory sizes, versions and provenance, as the largest relative difference per file.", "",
+         f"{r['files_compared']} files compared, {r['identical_files']} identical; the largest relative difference "
+         f"in any: {r['max_rel_diff']:.3g}.", "",
+         "| file | numbers | largest relative difference | where |", "|---|---|---|---|"]
+    for name, f in sorted(r["files"].items()):
+        if "max_rel_diff" not in f:
+            L.append(f"| `{name}` | – | {f['status']} | – |")
+            continue
+        only = f" (in one only: {', '.join(f['only_in_one'])})" if f["only_in_one"] else ""
+        L.append(f"| `{name}` | {f['numbers']} | {f['max_rel_diff']:.3g} | `{f['where'] or '–'}`{only} |")
+    return "\n".join(L) + "\n"
+
+
 if __name__ == "__main__":
     import sys
 
@@ -536,7 +605,7 @@ if __name__ == "__main__":
 
     DOCS.mkdir(parents=True, exist_ok=True)
     for name, fn in (("melt", melt), ("two_fibre", two_fibre), ("rve", rve), ("macro", macro),
-                     ("fe_squeeze", fe_squeeze)):
+                     ("fe_squeeze", fe_squeeze), ("refactor", refactor)):
         text = fn()
         if text:
             with atomic_path(DOCS / f"{name}.md") as tmp:
