@@ -1,22 +1,30 @@
-"""The moving mesh of a fibre sliding round its contact partner (ALE, arbitrary
-Lagrangian–Eulerian).
+"""Moving meshes of periodic cells of rigid fibres (ALE, arbitrary Lagrangian–Eulerian).
 
-In the two-fibre model's step 2, fibre 2 slides along its contact circle round fibre 1:
-its centre is c₂(θ) = c₁ + R(θ)(c₂,ref − c₁), R(θ) the clockwise rotation by the contact
-angle θ (θ = 0 in the reference configuration, vertical alignment; θ < 0 before it).
-:class:`ContactPathMotion` moves the reference mesh with it:
+:class:`HarmonicMeshMotion` is what every moving mesh here shares: the fibre surfaces
+are moved as prescribed, and the interior follows by a harmonic extension of that
+surface motion with the cell's periodicity (a periodic displacement), solved once per
+configuration with one factorisation of the reference mesh. The displacement is a
+function of the configuration, not of the time steps that reached it, and the reference
+configuration gives the reference mesh back exactly. A configuration in which a cell's
+area leaves [``min_area_ratio``, 1/``min_area_ratio``] times its reference area raises
+:class:`MeshMotionError`. Two motions use it:
 
-* Near the contact both fibre surfaces turn rigidly about fibre 1's centre with the
-  contact, so the narrow gap keeps its mesh; away from it fibre 2's surface translates
-  and fibre 1's stays. A surface point turns about its own fibre's centre by
-  a = θ·s(cos φ), φ its angle from the direction to the partner fibre and s a smoothstep
-  from 1 (φ ≤ ``blend[0]``) to 0 (φ ≥ ``blend[1]``): the surfaces stay exactly on their
-  circles, the points only slide along them.
-* The interior follows by a harmonic extension of that surface motion with the cell's
-  periodicity (a periodic displacement), solved once per configuration with one
-  factorisation of the reference mesh. The displacement is a
-  function of θ, not of the path's time steps, and θ = 0 gives the reference mesh back
-  exactly.
+* :class:`ContactPathMotion`, the two-fibre model's step 2: fibre 2 slides along its
+  contact circle round fibre 1, its centre at c₂(θ) = c₁ + R(θ)(c₂,ref − c₁), R(θ) the
+  clockwise rotation by the contact angle θ (θ = 0 in the reference configuration,
+  vertical alignment; θ < 0 before it). Near the contact both fibre surfaces turn
+  rigidly about fibre 1's centre with the contact, so the narrow gap keeps its mesh;
+  away from it fibre 2's surface translates and fibre 1's stays. A surface point turns
+  about its own fibre's centre by a = θ·s(cos φ), φ its angle from the direction to the
+  partner fibre and s a smoothstep from 1 (φ ≤ ``blend[0]``) to 0 (φ ≥ ``blend[1]``):
+  the surfaces stay exactly on their circles, the points only slide along them.
+* :class:`RigidFibreMotion`, the RVE along its strain path: every fibre's surface
+  translates rigidly with its fibre (all its periodic images; rotation is prevented in
+  the RVE). In a cell that is not periodic in y (the platens loading) the South and
+  North sides stay straight: the y-displacement of their nodes is held at zero exactly
+  (those rows and columns of the reduced extension operator are replaced by the
+  identity, and their right-hand side set to zero), their x-displacement is free (the
+  natural condition of the extension), so the side nodes slide along the sides.
 
 Units: µm for positions and displacements, radians for θ. The mesh must be curved
 (geometry order 2), so that the velocity nodes are the geometry nodes.
@@ -32,6 +40,7 @@ import numpy as np
 from .constraints import ConstraintMap
 from .errors import RunError
 from .fe import MPI, PETSc, collapse_map, direct_solver
+from .mesh import NORTH, SOUTH
 from .nonlinear import ConvergenceError
 
 import basix.ufl  # noqa: E402  (after the guarded import of micro.fe)
@@ -39,7 +48,7 @@ import ufl  # noqa: E402
 from dolfinx import fem  # noqa: E402
 from dolfinx.fem import petsc as fem_petsc  # noqa: E402
 
-__all__ = ["ContactPathMotion", "MeshMotionError"]
+__all__ = ["HarmonicMeshMotion", "ContactPathMotion", "RigidFibreMotion", "MeshMotionError"]
 
 log = logging.getLogger(__name__)
 
@@ -58,70 +67,31 @@ def _rotate_cw(v, a):
     return np.column_stack([ca * v[:, 0] + sa * v[:, 1], -sa * v[:, 0] + ca * v[:, 1]])
 
 
-class ContactPathMotion:
-    """ALE motion of a periodic cell's mesh as fibre ``moving`` slides round fibre
-    ``fixed`` at constant centre distance (see the module docstring).
+class HarmonicMeshMotion:
+    """The harmonic extension of a prescribed fibre-surface motion over a periodic
+    cell's mesh, and the moving of the mesh (see the module docstring).
 
     Args:
         cm: the meshed cell in the reference configuration (geometry order 2). Its
-            mesh is moved in place by :meth:`move_to`; :meth:`restore` puts it back.
-        fixed, moving: the two fibres' indices in ``cm.cell``.
-        blend: the angles (degrees) from the contact direction between which the
-            surface motion blends from the contact's rotation to the fibre's own.
+            mesh is moved in place by :meth:`_move`; :meth:`restore` puts it back.
         min_area_ratio: the smallest allowed ratio of a cell's area to its reference
-            area (and its inverse the largest); a configuration beyond it raises
-            :class:`MeshMotionError`.
+            area (and its inverse the largest), in (0, 1).
+        straight_sides: hold the y-displacement of the South and North sides' nodes at
+            zero (a cell not periodic in y); False: those sides are free.
     """
 
-    def __init__(self, cm, *, fixed: int = 0, moving: int = 1, blend=(20.0, 60.0),
-                 min_area_ratio: float = 0.2):
+    def __init__(self, cm, *, min_area_ratio: float = 0.2, straight_sides: bool = False):
         if cm.spec.order != 2:
             raise ValueError("the moving mesh needs a curved mesh (MeshSpec order 2), got order "
                              f"{cm.spec.order}")
-        if not (0.0 <= blend[0] < blend[1] <= 180.0):
-            raise ValueError(f"blend must be two angles 0 ≤ a < b ≤ 180 degrees, got {blend!r}")
         if not (0.0 < min_area_ratio < 1.0):
             raise ValueError(f"min_area_ratio must lie in (0, 1), got {min_area_ratio!r}")
         self.cm = cm
         self.comm = cm.mesh.comm
         self.min_area_ratio = float(min_area_ratio)
-        self._c_in, self._c_out = math.cos(math.radians(blend[0])), math.cos(math.radians(blend[1]))
-        cell = cm.cell
-        f1, f2 = cell.fibres[fixed], cell.fibres[moving]
-        self.c1 = np.array([f1.x, f1.y])
-        self.c2_ref = np.array([f2.x, f2.y])
-        # the partner image in contact: the closest one
-        shifts = np.array(cell.shifts(), dtype=float)
-        d = self.c2_ref[None, :] - (self.c1[None, :] + shifts)
-        j = int(np.argmin(np.hypot(d[:, 0], d[:, 1])))
-        self.c1 = self.c1 + shifts[j]  # fibre 1's image next to fibre 2 (its motion is periodic anyway)
-        self.arm = self.c2_ref - self.c1
-        self.R = float(np.hypot(*self.arm))  # centre distance, µm
-
-        # the extension: a vector Laplacian on the Taylor–Hood space (its pressure block
-        # a plain mass, decoupled), with the cell's constraint map, so that the
-        # displacement is periodic and prescribed on the fibre surfaces
+        self._straight = bool(straight_sides) and not cm.cell.periodic[1]
         W, cmap = self._extension_operator()
-        coords = cmap.coords
-        # the surface dofs each fibre owns here: indices, reference positions, image
-        # centres, contact directions
-        self._surf = []
-        for k, f, c_ref in ((fixed, f1, self.c1 - shifts[j]), (moving, f2, self.c2_ref)):
-            idx = {d_: cmap.lifts[(k, d_)][0] for d_ in (0, 1)}
-            pts = {d_: coords[idx[d_]] for d_ in (0, 1)}
-            entry = {"moving": k == moving}
-            for d_ in (0, 1):
-                p = pts[d_]
-                err = np.abs(np.hypot(p[:, None, 0] - (c_ref[0] + shifts[None, :, 0]),
-                                      p[:, None, 1] - (c_ref[1] + shifts[None, :, 1])) - f.r)
-                sh = shifts[np.argmin(err, axis=1)] if p.size else np.zeros((0, 2))
-                rel = p - (c_ref + sh)
-                n = self.arm / self.R if k == fixed else -self.arm / self.R
-                cosphi = (rel @ n) / np.maximum(np.hypot(rel[:, 0], rel[:, 1]), 1e-300)
-                entry[d_] = (idx[d_], p, rel, sh, _smoothstep(cosphi, self._c_in, self._c_out))
-            entry["c_ref"] = c_ref
-            self._surf.append(entry)
-
+        self._W = W
         # velocity dofs (collapsed V, blocked) ↔ mixed-space indices ↔ geometry nodes
         msh = cm.mesh
         V, vmap = collapse_map(W.sub(0))
@@ -137,12 +107,12 @@ class ContactPathMotion:
             raise RuntimeError("a velocity node has no geometry node")
         self.x_ref = msh.geometry.x.copy()
         xv = V.tabulate_dof_coordinates()[:, :2]
+        cell = cm.cell
         gap = float(np.abs(xv - self.x_ref[self._node_of_v, :2]).max()) if xv.size else 0.0
         if self.comm.allreduce(gap, op=MPI.MAX) > 1e-9 * max(cell.Lx, cell.Ly):
             raise RuntimeError("the velocity nodes are not the geometry nodes (dof layouts differ)")
         self._tri = gdm[:, :3]
         self._area_ref = self._areas(self.x_ref)
-        self.theta = 0.0
         self.D = np.zeros((self._w_of_v.shape[0], 2))  # displacement of every local velocity node, µm
         self.area_ratio = (1.0, 1.0)
 
@@ -165,6 +135,9 @@ class ContactPathMotion:
         A = fem_petsc.assemble_matrix(form)
         A.assemble()
         Ar = A.PtAP(cmap.P)
+        self._side_mask = None
+        if self._straight:
+            Ar, self._side_mask = self._hold_sides(W, cmap, Ar)
         Ar.setOption(PETSc.Mat.Option.SYMMETRIC, True)
         ksp = direct_solver(self.comm, "alemotion_", symmetric=True)  # a user's -alemotion_* options win
         ksp.setOperators(Ar)
@@ -176,6 +149,27 @@ class ContactPathMotion:
         self._xr = self._r.duplicate()
         return W, cmap
 
+    def _hold_sides(self, W, cmap, Ar):
+        """The y-displacement of the South and North sides' nodes held at zero, exactly:
+        their reduced rows and columns become the identity's, and a mask (0 there, 1
+        elsewhere) zeroes their right-hand side. Returns (the operator, the mask)."""
+        msh = self.cm.mesh
+        tdim = msh.topology.dim
+        ft = self.cm.facet_tags
+        facets = np.concatenate([ft.find(SOUTH), ft.find(NORTH)]).astype(np.int32)
+        dofs = fem.locate_dofs_topological(W.sub(0).sub(1), tdim - 1, facets)
+        n_own = W.dofmap.index_map.size_local
+        dofs = dofs[dofs < n_own]
+        ip, cols, _ = cmap.P.getValuesCSR()
+        has = (ip[dofs + 1] - ip[dofs]) == 1  # a free melt dof (a fibre dof is prescribed anyway)
+        rows = np.unique(cols[ip[dofs[has]]]).astype(PETSc.IntType)
+        Ar.zeroRowsColumns(rows, diag=1.0)
+        mask = cmap.create_reduced_vector()
+        mask.set(1.0)
+        mask.setValues(rows, np.zeros(rows.size), addv=PETSc.InsertMode.INSERT_VALUES)
+        mask.assemble()
+        return Ar, mask
+
     def _extend(self, idx, vals, case: str) -> np.ndarray:
         """The extension's full vector (owned and ghost entries) for the surface values."""
         L, y = self._L, self._y
@@ -185,6 +179,8 @@ class ContactPathMotion:
         self._A.mult(L, y)
         self._cmap.P.multTranspose(y, self._r)
         self._r.scale(-1.0)
+        if self._side_mask is not None:
+            self._r.pointwiseMult(self._r, self._side_mask)
         self._ksp.solve(self._r, self._xr)
         if self._ksp.getConvergedReason() < 0:
             raise ConvergenceError(f"{case}: the mesh-motion solve failed (PETSc reason "
@@ -195,15 +191,116 @@ class ContactPathMotion:
         with y.localForm() as lf:
             return np.asarray(lf.array).copy()
 
-    # ---------------------------------------------------------------------------------
-    def centre(self, theta: float) -> np.ndarray:
-        """Fibre 2's centre at contact angle ``theta`` (rad), µm."""
-        return self.c1 + _rotate_cw(self.arm[None, :], theta)[0]
-
     def _areas(self, x):
         t = self._tri
         return ((x[t[:, 1], 0] - x[t[:, 0], 0]) * (x[t[:, 2], 1] - x[t[:, 0], 1])
                 - (x[t[:, 2], 0] - x[t[:, 0], 0]) * (x[t[:, 1], 1] - x[t[:, 0], 1]))
+
+    def area_ratios(self, D: np.ndarray) -> tuple[float, float]:
+        """(smallest, largest) ratio of a cell's area to its reference area for the
+        node displacement ``D`` (µm, (n, 2)), over all ranks."""
+        x = self.x_ref.copy()
+        x[self._node_of_v, :2] += D
+        q = self._areas(x) / self._area_ref
+        lo = self.comm.allreduce(float(q.min()) if q.size else 1.0, op=MPI.MIN)
+        hi = self.comm.allreduce(float(q.max()) if q.size else 1.0, op=MPI.MAX)
+        return lo, hi
+
+    def _move(self, D: np.ndarray, where: str, advice: str) -> np.ndarray:
+        """Move the mesh by the node displacement ``D`` (µm) from the reference; returns
+        the change of every local velocity node's position since the last configuration.
+
+        Raises:
+            MeshMotionError: on every rank, if a cell's area ratio leaves
+                [min_area_ratio, 1/min_area_ratio]; the message names ``where`` and
+                ends with ``advice``.
+        """
+        lo, hi = self.area_ratios(D)
+        if lo < self.min_area_ratio or hi > 1.0 / self.min_area_ratio:
+            raise MeshMotionError(
+                f"moving mesh: {where} a cell's area would change by a factor {lo:.3g}..{hi:.3g}, beyond "
+                f"{self.min_area_ratio:g}; {advice}")
+        self.area_ratio = (lo, hi)
+        x = self.x_ref.copy()
+        x[self._node_of_v, :2] += D
+        self.cm.mesh.geometry.x[:] = x
+        dD = D - self.D
+        self.D = D
+        return dD
+
+    def restore(self) -> None:
+        """Put the mesh back in its reference configuration."""
+        self.cm.mesh.geometry.x[:] = self.x_ref
+        self.D[:] = 0.0
+        self.area_ratio = (1.0, 1.0)
+
+    def destroy(self) -> None:
+        self.restore()
+        for o in (self._A, self._Ar, self._ksp, self._L, self._y, self._r, self._xr):
+            o.destroy()
+        if self._side_mask is not None:
+            self._side_mask.destroy()
+        self._cmap.destroy()
+
+
+class ContactPathMotion(HarmonicMeshMotion):
+    """ALE motion of a periodic cell's mesh as fibre ``moving`` slides round fibre
+    ``fixed`` at constant centre distance (see the module docstring).
+
+    Args:
+        cm: the meshed cell in the reference configuration (geometry order 2). Its
+            mesh is moved in place by :meth:`move_to`; :meth:`restore` puts it back.
+        fixed, moving: the two fibres' indices in ``cm.cell``.
+        blend: the angles (degrees) from the contact direction between which the
+            surface motion blends from the contact's rotation to the fibre's own.
+        min_area_ratio: the smallest allowed ratio of a cell's area to its reference
+            area (and its inverse the largest); a configuration beyond it raises
+            :class:`MeshMotionError`.
+    """
+
+    def __init__(self, cm, *, fixed: int = 0, moving: int = 1, blend=(20.0, 60.0),
+                 min_area_ratio: float = 0.2):
+        if not (0.0 <= blend[0] < blend[1] <= 180.0):
+            raise ValueError(f"blend must be two angles 0 ≤ a < b ≤ 180 degrees, got {blend!r}")
+        super().__init__(cm, min_area_ratio=min_area_ratio)
+        self._c_in, self._c_out = math.cos(math.radians(blend[0])), math.cos(math.radians(blend[1]))
+        cell = cm.cell
+        f1, f2 = cell.fibres[fixed], cell.fibres[moving]
+        self.c1 = np.array([f1.x, f1.y])
+        self.c2_ref = np.array([f2.x, f2.y])
+        # the partner image in contact: the closest one
+        shifts = np.array(cell.shifts(), dtype=float)
+        d = self.c2_ref[None, :] - (self.c1[None, :] + shifts)
+        j = int(np.argmin(np.hypot(d[:, 0], d[:, 1])))
+        self.c1 = self.c1 + shifts[j]  # fibre 1's image next to fibre 2 (its motion is periodic anyway)
+        self.arm = self.c2_ref - self.c1
+        self.R = float(np.hypot(*self.arm))  # centre distance, µm
+        cmap = self._cmap
+        coords = cmap.coords
+        # the surface dofs each fibre owns here: indices, reference positions, image
+        # centres, contact directions
+        self._surf = []
+        for k, f, c_ref in ((fixed, f1, self.c1 - shifts[j]), (moving, f2, self.c2_ref)):
+            idx = {d_: cmap.lifts[(k, d_)][0] for d_ in (0, 1)}
+            pts = {d_: coords[idx[d_]] for d_ in (0, 1)}
+            entry = {"moving": k == moving}
+            for d_ in (0, 1):
+                p = pts[d_]
+                err = np.abs(np.hypot(p[:, None, 0] - (c_ref[0] + shifts[None, :, 0]),
+                                      p[:, None, 1] - (c_ref[1] + shifts[None, :, 1])) - f.r)
+                sh = shifts[np.argmin(err, axis=1)] if p.size else np.zeros((0, 2))
+                rel = p - (c_ref + sh)
+                n = self.arm / self.R if k == fixed else -self.arm / self.R
+                cosphi = (rel @ n) / np.maximum(np.hypot(rel[:, 0], rel[:, 1]), 1e-300)
+                entry[d_] = (idx[d_], p, rel, sh, _smoothstep(cosphi, self._c_in, self._c_out))
+            entry["c_ref"] = c_ref
+            self._surf.append(entry)
+        self.theta = 0.0
+
+    # ---------------------------------------------------------------------------------
+    def centre(self, theta: float) -> np.ndarray:
+        """Fibre 2's centre at contact angle ``theta`` (rad), µm."""
+        return self.c1 + _rotate_cw(self.arm[None, :], theta)[0]
 
     def surface_displacement(self, theta: float):
         """Owned mixed-space indices of the fibre-surface velocity dofs and their
@@ -239,30 +336,68 @@ class ContactPathMotion:
         if not (math.isfinite(theta) and abs(theta) < 0.5 * math.pi):
             raise ValueError(f"the contact angle must be finite and within ±π/2, got {theta!r}")
         D = self.displacement(theta) if D is None else D
-        x = self.x_ref.copy()
-        x[self._node_of_v, :2] += D
-        q = self._areas(x) / self._area_ref
-        lo = self.comm.allreduce(float(q.min()) if q.size else 1.0, op=MPI.MIN)
-        hi = self.comm.allreduce(float(q.max()) if q.size else 1.0, op=MPI.MAX)
-        if lo < self.min_area_ratio or hi > 1.0 / self.min_area_ratio:
-            raise MeshMotionError(
-                f"moving mesh: at contact angle {theta:.4g} rad (fibre 2 {self.R * math.sin(theta):+.4g} µm from "
-                f"alignment) a cell's area would change by a factor {lo:.3g}..{hi:.3g}, beyond "
-                f"{self.min_area_ratio:g}; shorten start_offset (the ratio does not depend on the mesh)")
-        self.area_ratio = (lo, hi)
-        self.cm.mesh.geometry.x[:] = x
-        dD = D - self.D
-        self.D, self.theta = D, float(theta)
+        dD = self._move(D, f"at contact angle {theta:.4g} rad (fibre 2 {self.R * math.sin(theta):+.4g} µm from "
+                           "alignment)", "shorten start_offset (the ratio does not depend on the mesh)")
+        self.theta = float(theta)
         return dD
 
     def restore(self) -> None:
         """Put the mesh back in its reference configuration."""
-        self.cm.mesh.geometry.x[:] = self.x_ref
-        self.D[:] = 0.0
+        super().restore()
         self.theta = 0.0
 
-    def destroy(self) -> None:
-        self.restore()
-        for o in (self._A, self._Ar, self._ksp, self._L, self._y, self._r, self._xr):
-            o.destroy()
-        self._cmap.destroy()
+
+class RigidFibreMotion(HarmonicMeshMotion):
+    """ALE motion of a periodic cell's mesh as every fibre translates rigidly (the RVE
+    along its strain path; see the module docstring).
+
+    Args:
+        cm: the meshed cell in the reference configuration (geometry order 2); moved in
+            place by :meth:`move_to`.
+        min_area_ratio: the smallest allowed ratio of a cell's area to its reference
+            area (and its inverse the largest); beyond it :meth:`move_to` raises
+            :class:`MeshMotionError` (:meth:`area_ratios` tells beforehand).
+    """
+
+    def __init__(self, cm, *, min_area_ratio: float = 0.2):
+        super().__init__(cm, min_area_ratio=min_area_ratio, straight_sides=True)
+        nf = len(cm.cell.fibres)
+        self.n_fibres = nf
+        self._idx = [[self._cmap.lifts[(k, d)][0] for d in (0, 1)] for k in range(nf)]
+        self.shift = np.zeros((nf, 2))
+
+    def displacement(self, shift) -> np.ndarray:
+        """Displacement (µm) of every local velocity node (owned and ghost) from the
+        reference configuration when fibre k has translated by ``shift[k]`` (µm,
+        (n_fibres, 2)): (n_nodes, 2)."""
+        shift = np.asarray(shift, dtype=float).reshape(self.n_fibres, 2)
+        if not np.all(np.isfinite(shift)):
+            raise ValueError("the fibres' translations must be finite")
+        if not np.any(shift):
+            return np.zeros_like(self.D)
+        idx = np.concatenate([i for row in self._idx for i in row]) if self.n_fibres else np.zeros(0, dtype=np.int64)
+        vals = np.concatenate([np.full(self._idx[k][d].size, shift[k, d]) for k in range(self.n_fibres)
+                               for d in (0, 1)]) if self.n_fibres else np.zeros(0)
+        return self._extend(idx, vals, "mesh motion of the translated fibres")[self._w_of_v]
+
+    def move_to(self, shift, D: np.ndarray | None = None) -> np.ndarray:
+        """Move the mesh to the fibres' translations ``shift`` (µm, (n_fibres, 2)) from
+        the reference; ``D``, if given, is its :meth:`displacement`. Returns the change
+        of every local velocity node's position since the last configuration (µm).
+
+        Raises:
+            MeshMotionError: a cell's area ratio would leave [min_area_ratio,
+                1/min_area_ratio], on every rank.
+        """
+        shift = np.asarray(shift, dtype=float).reshape(self.n_fibres, 2)
+        D = self.displacement(shift) if D is None else D
+        far = float(np.abs(shift).max()) if shift.size else 0.0
+        dD = self._move(D, f"with the fibres up to {far:.4g} µm from the reference packing,",
+                        "remesh the moved packing")
+        self.shift = shift.copy()
+        return dD
+
+    def restore(self) -> None:
+        """Put the mesh back in its reference configuration."""
+        super().restore()
+        self.shift = np.zeros((self.n_fibres, 2))
