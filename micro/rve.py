@@ -61,12 +61,13 @@ import numpy as np
 from . import mesh as meshing  # its mesh_arrays looked up when a sweep runs (tests replace it)
 from .calibration import resolve_law
 from .checks import rates_array
-from .friction import solve_threshold_springs, solve_threshold_springs_floating
 from .geometry import PeriodicCell
-from .melt import GeneralizedNewtonian, MultiModeMaxwell
+from .melt import MultiModeMaxwell
+from .rve_balance import (basis_columns, check_linear_law, free_velocities, frame_velocity, measure, p_min_and_banded,
+                          pressure_stats, resistance_matrix)
 from .rates import PAPER_RATES
 from .rve_result import PRESSURE_STATS, RVEResult
-from .rve_setup import TAU_UNIT, RVESetup, rve_cell
+from .rve_setup import RVESetup, rve_cell
 from .sweeps import SweepEntry, entry_key, run_sweep
 
 __all__ = ["RVESetup", "RVEResult", "RVEModel", "run_rve", "run_arrangements", "arrangement_file", "rve_cell",
@@ -129,10 +130,7 @@ class RVEModel:
         n_steps = whole_number("n_steps", n_steps)  # a whole number ≥ 1 (InputError, a ValueError)
         self.setup = RVESetup() if setup is None else setup
         self.law = resolve_law(law)
-        if isinstance(self.law, GeneralizedNewtonian) and not self.law.is_newtonian:
-            raise TypeError(f"the RVE needs a linear melt law (Newtonian or Maxwell) for its exact stick/slip "
-                            f"solution; {type(self.law).__name__} is shear-thinning. Use law='maxwell' (the paper's "
-                            "linear PRF) or a Newtonian law")
+        check_linear_law(self.law)
         self.analysis = analysis
         self.n_steps = int(n_steps)
         self.mesh_name, self.mesh_spec = _mesh_spec(mesh)
@@ -145,16 +143,7 @@ class RVEModel:
 
     # ---------------------------------------------------------------------------------
     def _columns(self):
-        st = self.setup
-        rot = st.rotation == "free"
-        free_cols = []
-        for k in st.free:
-            free_cols += [(k, 0), (k, 1)] + ([(k, 2)] if rot else [])
-        if st.loading == "platens":
-            driver = [(k, 0) for k in st.north]
-        else:
-            driver = ("G", 0, 1)
-        return driver, free_cols
+        return basis_columns(self.setup)
 
     def basis(self):
         """Mesh, solver and the linear basis (built once)."""
@@ -188,12 +177,7 @@ class RVEModel:
         self.wall["basis_s"] = b.wall_s
         self.mesh_info = dict(cm.info, dofs=solver.num_dofs, preset=self.mesh_name, spec=asdict(self.mesh_spec))
         # M[i, j]: melt force on column i's unknown(s) when column j moves at unit rate
-        n = len(cols)
-        M = np.zeros((n, n))
-        for i, c in enumerate(cols):
-            members = [c] if isinstance(c, tuple) and len(c) == 2 else ([] if isinstance(c, tuple) else c)
-            for (k, d) in members:
-                M[i] += b.force[:, k, d]
+        M = resistance_matrix(b, cols)
         self._M = M
         self._cols = cols
         self._basis = b
@@ -202,54 +186,14 @@ class RVEModel:
 
     # ---------------------------------------------------------------------------------
     def _frame(self, rate: float) -> np.ndarray:
-        """Velocity of the frame the springs are anchored in, per free unknown: zero for
-        the platens; the affine shear γ̇ y_k at each fibre's centre for the periodic
-        loading (µm/s)."""
-        st = self.setup
-        a = np.zeros(len(self._cols) - 1)
-        if st.loading == "periodic":
-            for j, (k, d) in enumerate(self._cols[1:]):
-                if d == 0:
-                    a[j] = rate * st.cell.fibres[k].y
-        return a
+        """The springs' anchor frame velocity per free unknown (µm/s):
+        :func:`~micro.rve_balance.frame_velocity`."""
+        return frame_velocity(self.setup, self._cols, rate)
 
     def _free_velocities(self, e, c0_eff, h_free, kappa=None, z_prev=None, frame=None):
-        """Velocities of the free unknowns: melt force e·M_ff U + M_ff h + M_f0 c0_eff
-        balanced by the springs (rigid-plastic, or elastic-plastic with step stiffness
-        ``kappa`` and previous balance forces ``z_prev``), which resist the motion
-        relative to ``frame``."""
-        st = self.setup
-        M = self._M
-        R = -e * M[1:, 1:]
-        b = -(M[1:, 1:] @ h_free) - M[1:, 0] * c0_eff
-        n = R.shape[0]
-        if n == 0:
-            return np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool)
-        Fs = np.zeros(n)
-        dpf = 3 if st.rotation == "free" else 2
-        if st.springs:
-            Fs.reshape(-1, dpf)[:, :2] = st.F_s
-        if st.loading == "periodic":
-            S = np.zeros((2, n))  # the free motions: every fibre translating with the melt
-            S[0, 0::dpf] = S[1, 1::dpf] = 1.0
-            if not np.any(Fs > 0):  # force-free fibres; the uniform translation removed
-                U = np.linalg.lstsq(R, -b, rcond=1e-12)[0]
-                U -= S.T @ (S @ U) / len(st.free)
-                return U, np.zeros(n), np.zeros(n, dtype=bool)
-            a = np.zeros(n) if frame is None else frame
-            sol = solve_threshold_springs_floating(R, b + R @ a, Fs, S)  # springs resist U − a (rigid-plastic)
-            return sol.U + a, sol.spring_force, sol.sliding
-        if not np.any(Fs > 0):  # no spring resists: the melt force alone vanishes, no friction solve
-            U = np.linalg.solve(R, -b)
-            sliding = np.zeros(n, dtype=bool)
-            if st.springs:  # springs with no threshold: every fibre is free to move
-                sliding.reshape(-1, dpf)[:, :2] = True
-            return U, np.zeros(n), sliding
-        sol = solve_threshold_springs(R, b, Fs, stiffness=kappa, previous=z_prev)
-        sliding = sol.sliding.copy()
-        if st.springs and st.F_s == 0:  # springs with no threshold: every fibre is free to move
-            sliding.reshape(-1, dpf)[:, :2] = True
-        return sol.U, sol.spring_force, sliding
+        """The free unknowns' velocities balanced by the springs:
+        :func:`~micro.rve_balance.free_velocities`."""
+        return free_velocities(self.setup, self._M, e, c0_eff, h_free, kappa, z_prev, frame)
 
     def run(self, rates=DEFAULT_RATES, *, springs: bool | None = None, F_s: float | None = None,
             analysis: str | None = None, n_steps: int | None = None, show_progress: bool = True) -> RVEResult:
@@ -350,63 +294,21 @@ class RVEModel:
             moved |= sliding
         # everything at the measurement instant, from the effective column weights
         w = ceff  # column weights in basis units
-        force = np.tensordot(w, b.force, axes=1)  # melt force on every fibre (n_f, 3)
-        fp = np.tensordot(w, b.force_pressure, axes=1)
-        fv = np.tensordot(w, b.force_viscous, axes=1)
-        nf = len(st.cell.fibres)
-        U = np.zeros((nf, 2))
-        D = np.zeros((nf, 2))
-        slide = np.zeros((nf, 2), dtype=bool)
-        mv = np.zeros(nf, dtype=bool)
-        spring = np.zeros((nf, 2))
-        for j, (k, d) in enumerate(cols[1:]):
-            if d < 2:
-                U[k, d] = c[1 + j]
-                D[k, d] = disp[1 + j]
-                slide[k, d] = sliding[j]
-                spring[k, d] = -z[j]
-                if d == 0:
-                    mv[k] = moved[j]
-        if st.loading == "platens":
-            for k in st.north:
-                U[k, 0], D[k, 0] = c0, c0 * t_end
-            F_n4 = -sum(force[k, 0] for k in st.north)
-            if st.springs and st.north_springs:
-                F_n4 += len(st.north) * st.F_s
-                for k in st.north:
-                    slide[k, 0] = mv[k] = True
-                    spring[k, 0] = -st.F_s
-            tau = F_n4 / st.area * TAU_UNIT
-            sf = st.spring_fibres
-            tau_fric = (-spring[sf, 0].sum() / st.area * TAU_UNIT) if sf else 0.0
-            f_move = float(mv[sf].mean()) if sf else 0.0
-        else:
-            # the macro stress that does the cell's work, Σ_xy γ̇ A = P_melt + P_springs: the
-            # control nodes' reaction, less the power the springs' anchors (moving with
-            # the affine shear) put in; the springs' share is their own dissipation
-            vol = rate * st.cell.Lx * st.cell.Ly * st.thickness
-            tau = float(np.dot(w, b.macro[:, 0, 1])) - float(np.dot(z, frame)) / vol * TAU_UNIT
-            p_springs = float(np.dot(z, c[1:] - frame))
-            tau_fric = p_springs / vol * TAU_UNIT
-            sf = st.spring_fibres
-            f_move = float(mv[sf].mean()) if sf else 0.0
+        m = measure(st, b, cols, w, c, z, disp, moved, sliding, c0, t_end, rate, frame)
+        tau, tau_fric, f_move, mv = m["tau"], m["tau_fric"], m["f_move"], m["mv"]
+        force, fp, fv, U, D = m["force"], m["fp"], m["fv"], m["U"], m["D"]
         out["tau_RVE"][i] = tau
         out["eta_RVE"][i] = tau / rate
         out["tau_fric"][i] = tau_fric
         out["R_f"][i] = tau_fric / tau if tau != 0 else 0.0
         out["f_move"][i] = f_move
         out["n_sliding"][i] = int(mv.sum())
-        out["U"][i], out["displacement"][i], out["sliding"][i], out["moved"][i] = U, D, slide, mv
-        out["spring_force"][i] = spring
+        out["U"][i], out["displacement"][i], out["sliding"][i], out["moved"][i] = U, D, m["slide"], mv
+        out["spring_force"][i] = m["spring"]
         out["D_p"][i], out["D_s"][i] = fp[:, 0], fv[:, 0]
         stats = self._pressure_stats(w)
         out["pressure_stats"][i] = stats
-        p_min = []
-        for frac, m, s in (stats[0:3], stats[3:6]):
-            if frac > 0:
-                p_min.append(10.0 ** (m - 3 * s))
-        out["P_min"][i] = min(p_min) if p_min else 0.0
-        out["banded"][i] = bool(out["P_min"][i] <= st.dP_req) if st.loading == "platens" else False
+        out["P_min"][i], out["banded"][i] = p_min_and_banded(stats, st.dP_req, st.loading)
         stats_ok = all(math.isfinite(stats[j + 1]) and math.isfinite(stats[j + 2]) for j in (0, 3) if stats[j] > 0)
         if not all(np.all(np.isfinite(v)) for v in (force, U, D)) or not stats_ok or not math.isfinite(tau):
             from .nonlinear import ConvergenceError
@@ -414,32 +316,8 @@ class RVEModel:
             raise ConvergenceError(f"RVE at {rate:g} 1/s: the solution is not finite")
 
     def _pressure_stats(self, w) -> np.ndarray:
-        """Area-weighted statistics of log10 |P| over the positive and the negative melt
-        pressure (P in Pa), summed over the ranks. In the periodic loading the pressure
-        is fixed only up to a constant (no side carries a traction): it is measured from
-        its area-weighted mean there, so that the statistics do not depend on where the
-        solver pinned it."""
-        from .fe import MPI
-
-        b = self._basis
-        p = w @ b.pressure
-        wt = b.weights
-        out = []
-        tot = self.comm.allreduce(float(wt.sum()), op=MPI.SUM)
-        if self.setup.loading == "periodic":
-            p = p - self.comm.allreduce(float(np.dot(wt, p)), op=MPI.SUM) / tot
-        for sel in (p > 0, p < 0):
-            lw = wt[sel]
-            lp = np.log10(np.abs(p[sel]))
-            s0, s1, s2 = (self.comm.allreduce(float(v), op=MPI.SUM) for v in
-                          (lw.sum(), (lw * lp).sum(), (lw * lp * lp).sum()))
-            if s0 > 0:
-                mean = s1 / s0
-                std = math.sqrt(max(s2 / s0 - mean * mean, 0.0))
-            else:
-                mean = std = float("nan")
-            out += [s0 / tot, mean, std]
-        return np.array(out)
+        """The melt pressure statistics (:func:`~micro.rve_balance.pressure_stats`)."""
+        return pressure_stats(self.comm, self._basis, w, self.setup.loading)
 
     def close(self) -> None:
         if self._basis is not None:

@@ -20,7 +20,11 @@ from .errors import DataError
 from .io import read_h5_record, write_h5_record
 from .rates import same_rate
 
-__all__ = ["RVEResult", "PRESSURE_STATS"]
+__all__ = ["RVEResult", "PRESSURE_STATS", "ANALYSES"]
+
+#: The analyses an RVE result may come from: the fixed packing's (:mod:`micro.rve`) and
+#: the end of the strain path (:mod:`micro.rve_path`).
+ANALYSES = ("quasi-steady", "transient", "path")
 
 #: The pressure statistics per rate (columns of ``RVEResult.pressure_stats``): for the
 #: positive (+) and negative (−) melt pressure, the area fraction, and the area-weighted
@@ -142,8 +146,8 @@ class RVEResult:
             return f"malformed RVE result ({type(e).__name__}: {e})"
 
     def _problem(self) -> str | None:
-        if self.analysis not in ("quasi-steady", "transient"):
-            return f"analysis is {self.analysis!r}, not 'quasi-steady' or 'transient'"
+        if self.analysis not in ANALYSES:
+            return f"analysis is {self.analysis!r}, not one of {', '.join(map(repr, ANALYSES))}"
         nf = int(self.setup["cell"]["n_fibres"])
         sf = [int(k) for k in self.setup["spring_fibres"]]
         if any(not 0 <= k < nf for k in sf):
