@@ -1,0 +1,415 @@
+"""The RVE along its strain path (paper sec. 2.3, 3.2; issue 15, first stage): the
+platens sheared at a constant rate γ̇ from γ = 0 to ``setup.strain`` (5 %), every step
+solved on the *current* packing, the fibres moved, the mesh moved with them.
+
+What a step does (:meth:`RVEPath.path`):
+
+* on the current configuration, the linear basis of the melt
+  (:meth:`~micro.fibre_flow.FibreFlowSolver.linear_basis` after
+  :meth:`~micro.fibre_flow.FibreFlowSolver.geometry_changed`) and the resistance matrix;
+* the springs' stick/slip through the code the fixed-packing RVE uses
+  (:mod:`micro.rve_balance`): the paper's elastic-plastic springs, their force rising over
+  the travel δ_s = ``setup.spring_travel`` to the plateau F_s, one implicit step of
+  stiffness κ = (F_s/δ_s)·Δt from the force they carried out of the previous step (as the
+  fixed-packing transient does). A fibre "moved" when its x-spring reached F_s at any
+  step (f_move, as :class:`~micro.rve.RVEModel` counts it);
+* the fibres advanced by the second-order Adams–Bashforth step with variable steps,
+  X_{n+1} = X_n + Δt_n [(1 + ω/2) U_n − (ω/2) U_{n−1}], ω = Δt_n/Δt_{n−1}, and an Euler
+  first step (one basis per step; ``tests/test_rve_path.py`` measures the order on the
+  forward-and-back path of a Newtonian melt). The springs' force is integrated by the
+  implicit Euler step above (first order in Δt, as in the fixed-packing transient);
+* the step is adaptive: Δt is cut (and the small stick/slip problem solved again on the
+  same basis) until no fibre–fibre gap (periodic images included) and no free fibre's
+  gap to the South or North side changes by more than ``gap_fraction`` (0.25) of itself,
+  with Δt within [t_end/``max_steps``, t_end/``min_steps``]. A step that needs less than
+  the floor is taken at the floor and counted (``floor_steps``);
+* the mesh follows by the harmonic extension of the fibres' rigid translations
+  (:class:`~micro.ale.RigidFibreMotion`, the sides straight). When a cell's area ratio to
+  the mesh's reference would leave [``remesh_area_ratio``, 1/``remesh_area_ratio``], the
+  current packing is meshed anew (a new :class:`~micro.geometry.PeriodicCell` with the
+  moved centres → :func:`~micro.mesh.mesh_cell` → a new solver). The quasi-steady melt
+  carries no state from step to step (its stress is that of the current velocities), so
+  nothing is transferred to the new mesh; the springs' forces and the fibres' positions
+  and velocities are the fibres' own and carry over.
+
+A gap that would fall below the clearance d_cl raises :class:`ClearanceError`: fibre
+contact (issue 15 item 2) is not built yet. The melt is quasi-steady (the Maxwell law
+relaxed, η₀, or a Newtonian law); a shear-thinning law is refused as the fixed-packing RVE
+refuses it. The values at the end of the path (γ = ``setup.strain``) are those of the last
+step's solve, made on the packing at that step's start (within ``gap_fraction`` of the
+end packing), in the per-rate form of :class:`~micro.rve_result.RVEResult` with
+``analysis="path"``, which :meth:`~micro.table.RheologyTable.from_results` takes.
+
+Units: µm, µm/s, 1/s, s, µN per µm of fibre, Pa.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+
+from .calibration import resolve_law
+from .checks import positive, rates_array, whole_number
+from .errors import InputError, RunError
+from .geometry import Fibre, PeriodicCell
+from .rates import PAPER_RATES
+from .rve_balance import (basis_columns, check_linear_law, free_velocities, measure, p_min_and_banded, pressure_stats,
+                          resistance_matrix)
+from .rve_path_result import STEP_ARRAYS, RVEPathResult
+from .rve_result import PRESSURE_STATS, RVEResult
+from .rve_setup import RVESetup
+
+__all__ = ["RVEPath", "RVEPathResult", "ClearanceError", "run_rve_path"]
+
+log = logging.getLogger(__name__)
+
+
+class ClearanceError(RunError):
+    """Two fibre surfaces (or a fibre and a side) would come closer than the clearance
+    d_cl along the path: they would be in contact, which is not built yet."""
+
+
+def _gaps(X, r, Lx, Ly, side_fibres):
+    """Surface gaps (µm) of every fibre pair (the nearest periodic image in x), then of
+    every fibre in ``side_fibres`` to the South and to the North side: (gaps, labels) with
+    labels (i, j) for a pair and (k, -1) South, (k, -2) North."""
+    i, j = np.triu_indices(X.shape[0], 1)
+    dx = X[j, 0] - X[i, 0]
+    dx -= Lx * np.round(dx / Lx)
+    g = np.hypot(dx, X[j, 1] - X[i, 1]) - r[i] - r[j]
+    s = np.asarray(side_fibres, dtype=int)
+    gs = np.concatenate([X[s, 1] - r[s], Ly - X[s, 1] - r[s]])
+    lab = np.concatenate([np.column_stack([i, j]), np.column_stack([np.tile(s, 2), np.repeat([-1, -2], s.size)])])
+    return np.concatenate([g, gs]), lab
+
+
+def _pair_name(lab) -> str:
+    i, j = int(lab[0]), int(lab[1])
+    return f"fibres {i} and {j}" if j >= 0 else f"fibre {i} and the {'South' if j == -1 else 'North'} side"
+
+
+class _Mesh:
+    """One mesh of the path: the meshed packing, its melt solver and its motion, and the
+    fibre positions (µm, unwrapped) it was meshed at."""
+
+    def __init__(self, cell, spec, law, comm, X_ref, min_area_ratio):
+        from .ale import RigidFibreMotion
+        from .fibre_flow import FibreFlowSolver
+        from .mesh import mesh_cell
+
+        t0 = time.perf_counter()
+        self.cm = mesh_cell(cell, spec, comm=comm)
+        self.solver = FibreFlowSolver(self.cm, law)
+        self.motion = RigidFibreMotion(self.cm, min_area_ratio=min_area_ratio)
+        self.X_ref = np.array(X_ref, dtype=float)
+        self.wall_s = time.perf_counter() - t0
+        self.dofs = self.solver.num_dofs
+
+    def destroy(self):
+        self.motion.destroy()
+        self.solver.destroy()
+
+
+class RVEPath:
+    """The RVE sheared along its strain path (see the module docstring).
+
+    Args:
+        setup: the :class:`~micro.rve_setup.RVESetup` (platens loading; the springs'
+            F_s, δ_s = ``spring_travel`` and the strain amplitude are its).
+        law: a linear melt law or a shipped law name ('maxwell', relaxed: η₀).
+        mesh: a preset name of :data:`micro.rve.MESH_PRESETS` (default 'coarse') or a
+            :class:`~micro.mesh.MeshSpec`.
+        gap_fraction: the largest change of any gap per step, as a fraction of the gap.
+        min_steps, max_steps: the step is at most t_end/min_steps and at least
+            t_end/max_steps (t_end = strain/γ̇, s).
+        remesh_area_ratio: remesh when a cell's area ratio to the mesh's reference would
+            leave [ratio, 1/ratio] (in (min_area_ratio, 1)).
+        min_area_ratio: the mesh motion's own limit (:class:`~micro.ale.MeshMotionError`).
+        comm: MPI communicator (default COMM_WORLD).
+
+    Raises:
+        InputError: a periodic loading (not built for the path), bad step controls.
+        TypeError: a shear-thinning melt law.
+    """
+
+    def __init__(self, setup: RVESetup | None = None, *, law="maxwell", mesh=None, gap_fraction: float = 0.25,
+                 min_steps: int = 10, max_steps: int = 400, remesh_area_ratio: float = 0.5,
+                 min_area_ratio: float = 0.2, comm=None):
+        from .rve import _mesh_spec
+
+        self.setup = RVESetup() if setup is None else setup
+        if self.setup.loading != "platens":
+            raise InputError(f"the strain path is built for the platens loading only, got {self.setup.loading!r}")
+        if self.setup.rotation != "prevented":
+            raise InputError("the strain path moves the fibres rigidly without rotation: rotation='prevented'")
+        self.law = resolve_law(law)
+        check_linear_law(self.law)
+        self.gap_fraction = positive("gap_fraction", gap_fraction)
+        if self.gap_fraction >= 1:
+            raise InputError(f"gap_fraction must be below 1, got {gap_fraction!r}")
+        self.min_steps = whole_number("min_steps", min_steps)
+        self.max_steps = whole_number("max_steps", max_steps)
+        if self.max_steps < self.min_steps:
+            raise InputError(f"max_steps = {max_steps} is below min_steps = {min_steps}")
+        self.min_area_ratio = positive("min_area_ratio", min_area_ratio)
+        self.remesh_area_ratio = positive("remesh_area_ratio", remesh_area_ratio)
+        if not (0 < self.min_area_ratio < self.remesh_area_ratio < 1):
+            raise InputError(f"need 0 < min_area_ratio < remesh_area_ratio < 1, got {min_area_ratio!r}, "
+                             f"{remesh_area_ratio!r}")
+        self.mesh_name, self.mesh_spec = _mesh_spec(mesh)
+        self.comm = comm
+        cell = self.setup.cell
+        self.X0 = np.array([[f.x, f.y] for f in cell.fibres])
+        self.radii = np.array([f.r for f in cell.fibres])
+        driver, free_cols = basis_columns(self.setup)
+        self.cols = [driver] + free_cols
+        self._mesh0 = None
+        self.mesh_info = {}
+
+    def variant(self, **changes) -> None:
+        """Change the springs or the strain amplitude (``springs``, ``F_s``,
+        ``spring_travel``, ``strain`` of the setup) for the next paths, keeping the mesh:
+        none of them changes the fibre sets or the basis."""
+        from dataclasses import replace
+
+        allowed = {"springs", "F_s", "spring_travel", "strain"}
+        if set(changes) - allowed:
+            raise InputError(f"a path variant changes only {sorted(allowed)}, got {sorted(set(changes) - allowed)}")
+        self.setup = replace(self.setup, **changes)
+
+    # ---------------------------------------------------------------------------------
+    def _first_mesh(self) -> _Mesh:
+        if self._mesh0 is None:
+            from .fe import MPI
+
+            self.comm = self.comm or MPI.COMM_WORLD
+            self._mesh0 = _Mesh(self.setup.cell, self.mesh_spec, self.law, self.comm, self.X0, self.min_area_ratio)
+            self.mesh_info = dict(self._mesh0.cm.info, dofs=self._mesh0.dofs, preset=self.mesh_name)
+        return self._mesh0
+
+    def _remesh(self, X) -> _Mesh:
+        """A new mesh of the packing at positions ``X`` (µm; x wrapped into the cell)."""
+        c = self.setup.cell
+        fibres = tuple(Fibre(float(x % c.Lx), float(y), f.d) for (x, y), f in zip(X, c.fibres))
+        cell = PeriodicCell(c.Lx, c.Ly, fibres, c.periodic, c.clearance)
+        return _Mesh(cell, self.mesh_spec, self.law, self.comm, X, self.min_area_ratio)
+
+    def _place(self, m: _Mesh, X) -> tuple[_Mesh, bool, tuple]:
+        """The mesh moved to positions ``X``, or a new one if the motion would pass the
+        remesh threshold: (mesh, remeshed, area ratios)."""
+        shift = X - m.X_ref
+        D = m.motion.displacement(shift)
+        lo, hi = m.motion.area_ratios(D)
+        q = self.remesh_area_ratio
+        if lo < q or hi > 1.0 / q:
+            if m is not self._mesh0:
+                m.destroy()
+            else:
+                m.motion.restore()
+            m = self._remesh(X)
+            return m, True, (1.0, 1.0)
+        m.motion.move_to(shift, D)
+        return m, False, (lo, hi)
+
+    def _velocities(self, c) -> np.ndarray:
+        """Fibre velocities (n_f, 2), µm/s, from the column velocities ``c``."""
+        V = np.zeros_like(self.X0)
+        for k in self.setup.north:
+            V[k, 0] = c[0]
+        for j, (k, d) in enumerate(self.cols[1:]):
+            V[k, d] = c[1 + j]
+        return V
+
+    def path(self, rate: float, *, strain: float | None = None, start=None, reverse: bool = False,
+             show_progress: bool = True) -> dict:
+        """One path at shear rate ``rate`` (1/s, > 0) to ``strain`` (default
+        ``setup.strain``), from the initial packing or from ``start`` (the 'end' of an
+        earlier path: positions, spring forces and moved flags), the North platen moving
+        in +x (``reverse``: in −x).
+
+        Returns a dict: 'steps' (per step: the arrays of
+        :data:`~micro.rve_path_result.STEP_ARRAYS`), 'end' (the last step's measurement:
+        tau, tau_fric, f_move, U, D, spring, ... as :func:`~micro.rve_balance.measure`,
+        with 'pressure_stats'), 'state' (positions X, balance forces z, moved: a
+        ``start`` for a further path), 'remeshes', 'floor_steps', 'wall_s'.
+
+        Raises:
+            InputError: a rate or strain that is not positive and finite.
+            ClearanceError: a gap would fall below d_cl (contact is not built yet).
+            micro.ale.MeshMotionError: a mesh motion beyond ``min_area_ratio``.
+        """
+        from .fe import MPI
+        from .progress import progress_bar
+
+        rate = float(rates_array(np.atleast_1d(rate), "RVE shear rate")[0])
+        st = self.setup
+        strain = st.strain if strain is None else positive("strain", strain)
+        m0 = self._first_mesh()
+        comm = self.comm
+        t_all = time.perf_counter()
+        cols, nf = self.cols, self.X0.shape[0]
+        n = len(cols)
+        sign = -1.0 if reverse else 1.0
+        c0 = sign * rate * st.cell.Ly
+        t_end = strain / rate
+        dt_max, dt_min = t_end / self.min_steps, t_end / self.max_steps
+        X = self.X0.copy() if start is None else np.array(start["X"], dtype=float)
+        Xs = X.copy()
+        z = np.zeros(n - 1) if start is None else np.array(start["z"], dtype=float)
+        moved = np.zeros(n - 1, dtype=bool) if start is None else np.array(start["moved"], dtype=bool)
+        m, remeshed, ratio = self._place(m0, X) if start is not None else (m0, False, (1.0, 1.0))
+        if start is None:
+            m0.motion.restore()
+        remeshes = int(remeshed)
+        free_y = [k for k in st.free]
+        elastic = st.springs and st.F_s > 0
+        rows = {k: [] for k in STEP_ARRAYS}
+        t, V_prev, dt_prev, floor_steps = 0.0, None, None, 0
+        g_old, _ = _gaps(X, self.radii, st.cell.Lx, st.cell.Ly, free_y)
+        with progress_bar(t_end, desc=f"RVE path at {rate:g} 1/s", comm=comm, enable=show_progress,
+                          unit="s") as bar:
+            while t < t_end * (1 - 1e-12):
+                ts = time.perf_counter()
+                m.solver.geometry_changed()
+                b = m.solver.linear_basis(cols)
+                t_fact = m.solver.basis_timings.get("factorise", float("nan"))
+                M = resistance_matrix(b, cols)
+                e = self.law.eta0 / b.eta
+                dt = min(dt_max, t_end - t, 2.0 * dt_prev if dt_prev else dt_max)
+                for _ in range(30):
+                    kappa = st.F_s / st.spring_travel * dt if elastic else None
+                    U_f, s_f, sliding = free_velocities(st, M, e, e * c0, np.zeros(n - 1), kappa,
+                                                        z if kappa is not None else None)
+                    c = np.concatenate([[c0], U_f])
+                    V = self._velocities(c)
+                    if V_prev is None:
+                        inc = dt * V
+                    else:
+                        w = dt / dt_prev
+                        inc = dt * ((1 + 0.5 * w) * V - 0.5 * w * V_prev)
+                    g_new, lab = _gaps(X + inc, self.radii, st.cell.Lx, st.cell.Ly, free_y)
+                    change = float(np.max(np.abs(g_new - g_old) / np.maximum(g_old, 1e-300)))
+                    ok = change <= self.gap_fraction
+                    ok, dt_cut = comm.bcast((ok, max(dt_min, dt * 0.9 * self.gap_fraction / change) if not ok
+                                             else dt), root=0)
+                    if ok or dt <= dt_min * (1 + 1e-12):
+                        break
+                    dt = min(dt_cut, t_end - t)
+                if not ok:
+                    floor_steps += 1
+                    log.warning("RVE path at %g 1/s, γ = %.4g: a gap changes by %.3g of itself in the smallest "
+                                "step (t_end/%d)", rate, rate * (t + dt), change, self.max_steps)
+                i_min = int(np.argmin(g_new))
+                gam = rate * (t + dt)
+                if g_new[i_min] < st.cell.clearance * (1 - 1e-6):
+                    raise ClearanceError(
+                        f"RVE path at {rate:g} 1/s: {_pair_name(lab[i_min])} would close to a gap of "
+                        f"{g_new[i_min]:.4g} µm < d_cl = {st.cell.clearance:g} µm at strain γ = {gam:.4g}; fibre "
+                        "contact at the clearance (issue 15 item 2) is not built yet")
+                z = -s_f
+                moved |= sliding
+                X_new = X + inc
+                disp = np.concatenate([[0.0], [(X_new - Xs)[k, d] for (k, d) in cols[1:]]])
+                w_eff = e * c
+                meas = measure(st, b, cols, w_eff, c, z, disp, moved, sliding, c0, t + dt, rate)
+                # force balance on every free fibre: melt + spring = 0
+                free_f = meas["force"][st.free, :2] + meas["spring"][st.free]
+                scale = max(float(np.abs(meas["force"][st.free, :2]).max(initial=0.0)), st.F_s, 1e-300)
+                last = t + dt >= t_end * (1 - 1e-12)
+                if last:
+                    stats = pressure_stats(comm, b, w_eff, st.loading)
+                    end = dict(meas, pressure_stats=stats, c=c, sliding=sliding)
+                X, V_prev, dt_prev, t = X_new, V, dt, t + dt
+                g_old = g_new
+                if not last:
+                    m, remeshed, ratio = self._place(m, X)
+                    remeshes += int(remeshed)
+                else:
+                    remeshed = False
+                wall = time.perf_counter() - ts
+                for k, v in (("gamma", sign * gam), ("dt", dt), ("tau_RVE", meas["tau"]),
+                             ("tau_fric", meas["tau_fric"]),
+                             ("R_f", meas["tau_fric"] / meas["tau"] if meas["tau"] != 0 else 0.0),
+                             ("f_move", meas["f_move"]), ("positions", X.copy()), ("spring_force", meas["spring"]),
+                             ("min_gap", float(g_new.min())), ("area_ratio", np.array(ratio)),
+                             ("remeshed", bool(remeshed)), ("wall_s", wall), ("factorise_s", t_fact),
+                             ("balance", float(np.abs(free_f).max(initial=0.0)) / scale)):
+                    rows[k].append(v)
+                bar.update(dt)
+        if m is not self._mesh0:
+            m.destroy()
+        else:
+            m.motion.restore()
+        self._mesh0.motion.restore()
+        steps = {k: np.asarray(v) for k, v in rows.items()}
+        ok = comm.allreduce(int(all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in rows.values())),
+                            op=MPI.MIN)
+        if not ok:
+            from .nonlinear import ConvergenceError
+
+            raise ConvergenceError(f"RVE path at {rate:g} 1/s: the solution is not finite")
+        return dict(steps=steps, end=end, state=dict(X=X, z=z, moved=moved), remeshes=remeshes,
+                    floor_steps=floor_steps, t_end=t_end, c0=c0, wall_s=time.perf_counter() - t_all)
+
+    def run(self, rates=PAPER_RATES, *, show_progress: bool = True) -> RVEPathResult:
+        """The path at every rate (1/s, > 0), each from the initial packing."""
+        from .progress import progress
+        from .provenance import provenance
+
+        rates = np.sort(rates_array(np.atleast_1d(rates), "RVE shear rate"))
+        t0 = time.perf_counter()
+        self._first_mesh()
+        st = self.setup
+        nf, nr = self.X0.shape[0], rates.size
+        out = {k: np.zeros(nr) for k in ("tau_RVE", "tau_fric", "eta_RVE", "R_f", "f_move", "P_min")}
+        out["n_sliding"] = np.zeros(nr, dtype=int)
+        out["banded"] = np.zeros(nr, dtype=bool)
+        out["pressure_stats"] = np.zeros((nr, len(PRESSURE_STATS)))
+        for k in ("U", "displacement", "spring_force"):
+            out[k] = np.zeros((nr, nf, 2))
+        out["sliding"] = np.zeros((nr, nf, 2), dtype=bool)
+        out["moved"] = np.zeros((nr, nf), dtype=bool)
+        out["D_p"] = np.zeros((nr, nf))
+        out["D_s"] = np.zeros((nr, nf))
+        steps, info = [], []
+        for i, rate in enumerate(progress(rates, desc="RVE path rates", comm=self.comm, enable=show_progress)):
+            p = self.path(float(rate), show_progress=show_progress)
+            en = p["end"]
+            out["tau_RVE"][i], out["tau_fric"][i], out["f_move"][i] = en["tau"], en["tau_fric"], en["f_move"]
+            out["eta_RVE"][i] = en["tau"] / rate
+            out["R_f"][i] = en["tau_fric"] / en["tau"] if en["tau"] != 0 else 0.0
+            out["n_sliding"][i] = int(en["mv"].sum())
+            out["U"][i], out["displacement"][i], out["sliding"][i] = en["U"], en["D"], en["slide"]
+            out["moved"][i], out["spring_force"][i] = en["mv"], en["spring"]
+            out["D_p"][i], out["D_s"][i] = en["fp"][:, 0], en["fv"][:, 0]
+            out["pressure_stats"][i] = en["pressure_stats"]
+            out["P_min"][i], out["banded"][i] = p_min_and_banded(en["pressure_stats"], st.dP_req, st.loading)
+            steps.append(p["steps"])
+            info.append(dict(rate=float(rate), steps=int(p["steps"]["dt"].size), remeshes=p["remeshes"],
+                             floor_steps=p["floor_steps"], wall_s=p["wall_s"]))
+        wall = dict(total_s=time.perf_counter() - t0, mesh_s=self._mesh0.wall_s)
+        controls = dict(gap_fraction=self.gap_fraction, min_steps=self.min_steps, max_steps=self.max_steps,
+                        remesh_area_ratio=self.remesh_area_ratio, min_area_ratio=self.min_area_ratio,
+                        stepper="AB2 (Euler first step)")
+        end = RVEResult(setup=st.describe(), law=self.law.parameters(), analysis="path", gamma_dot=rates,
+                        dP_req=st.dP_req, mesh=dict(self.mesh_info, spec=self.mesh_spec.__dict__),
+                        provenance=provenance(self.comm, path=controls), wall_s=wall, **out)
+        return RVEPathResult.from_steps(end, steps, info, controls)
+
+    def close(self) -> None:
+        if self._mesh0 is not None:
+            self._mesh0.destroy()
+            self._mesh0 = None
+
+
+def run_rve_path(setup: RVESetup | None = None, *, law="maxwell", rates=PAPER_RATES, mesh=None, comm=None,
+                 show_progress: bool = True, **controls) -> RVEPathResult:
+    """Build an :class:`RVEPath`, run it at ``rates`` (1/s), free the solvers."""
+    model = RVEPath(setup, law=law, mesh=mesh, comm=comm, **controls)
+    try:
+        return model.run(rates, show_progress=show_progress)
+    finally:
+        model.close()

@@ -1,0 +1,151 @@
+"""The record of the RVE along its strain path (:mod:`micro.rve_path`):
+:class:`RVEPathResult`, the values at the end of every rate's path as an
+:class:`~micro.rve_result.RVEResult` (``analysis="path"``, which
+:meth:`~micro.table.RheologyTable.from_results` takes), and every step of every path;
+its HDF5 file (:func:`micro.io.write_h5_record`: atomic, with a content digest), checked
+on load.
+
+Per step (:data:`STEP_ARRAYS`): γ (the strain at the step's end; negative on a reversed
+path), Δt (s), τ_RVE, τ_fric (Pa), R_f, f_move, the fibre positions (µm, at the step's
+end), the springs' forces (µN per µm), the smallest surface gap (µm, at the step's end,
+periodic images and the sides included), the mesh's extreme cell-area ratios to its
+reference, whether the step ended on a new mesh, its wall time and that of its
+assembly + factorisation (s), and the force balance of the free fibres (the largest
+|melt + spring force| over the largest melt force or F_s). Importing this module is light
+(numpy; h5py when a file is read or written).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import DataError
+from .io import read_h5_record, write_h5_record
+from .rve_result import RVEResult
+
+__all__ = ["RVEPathResult", "STEP_ARRAYS"]
+
+#: The per-step quantities and their units.
+STEP_ARRAYS = {"gamma": "1", "dt": "s", "tau_RVE": "Pa", "tau_fric": "Pa", "R_f": "1", "f_move": "1",
+               "positions": "um", "spring_force": "uN/um", "min_gap": "um", "area_ratio": "1", "remeshed": "bool",
+               "wall_s": "s", "factorise_s": "s", "balance": "1"}
+
+
+@dataclass
+class RVEPathResult:
+    """The paths of one packing over several rates.
+
+    Attributes:
+        end: the values at the end of each path (γ = the setup's strain), per rate.
+        rate_index: (n_rows,) the rate (index into ``end.gamma_dot``) of each step row.
+        steps: {name: (n_rows, ...) array} for the names of :data:`STEP_ARRAYS`.
+        info: per rate {'rate', 'steps', 'remeshes', 'floor_steps', 'wall_s'}.
+        controls: the step controls (gap fraction, step bounds, remesh ratio, stepper).
+    """
+
+    end: RVEResult
+    rate_index: np.ndarray
+    steps: dict
+    info: list = field(default_factory=list)
+    controls: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_steps(cls, end: RVEResult, steps: list, info: list, controls: dict) -> "RVEPathResult":
+        idx = np.concatenate([np.full(s["dt"].size, i, dtype=int) for i, s in enumerate(steps)])
+        cat = {k: np.concatenate([s[k] for s in steps]) for k in STEP_ARRAYS}
+        return cls(end, idx, cat, info, controls)
+
+    def of_rate(self, i: int) -> dict:
+        """The steps of rate ``i`` (index into ``end.gamma_dot``)."""
+        sel = self.rate_index == i
+        return {k: v[sel] for k, v in self.steps.items()}
+
+    def save(self, path) -> None:
+        """Write to HDF5 atomically (the end values under ``end/``, the steps under
+        ``steps/``, the rate of each step row, metadata as JSON, the content digest)."""
+        e = self.end
+        arrays = {f"end/{k}": getattr(e, k) for k in e.ARRAYS}
+        arrays.update({f"steps/{k}": v for k, v in self.steps.items()})
+        arrays["rate_index"] = self.rate_index
+        units = {f"end/{k}": u for k, u in e.UNITS.items()}
+        units.update({f"steps/{k}": u for k, u in STEP_ARRAYS.items()})
+        units["rate_index"] = "1"
+        meta = {k: getattr(e, k) for k in e.META}
+        meta.update(info=self.info, controls=self.controls)
+        write_h5_record(path, "cfpeek.rve_path", arrays=arrays, units=units, meta=meta,
+                        attrs={"analysis": e.analysis, "dP_req": e.dP_req})
+
+    @classmethod
+    def load(cls, path, *, require_digest: bool = False) -> "RVEPathResult":
+        """Read a file written by :meth:`save`, checked (digest, :meth:`problem`).
+
+        Raises:
+            FileNotFoundError: no such file.
+            micro.errors.DataError: not a path record, changed after it was written, or
+                implausible values.
+        """
+        names = [f"end/{k}" for k in RVEResult.ARRAYS] + [f"steps/{k}" for k in STEP_ARRAYS] + ["rate_index"]
+        try:
+            d = read_h5_record(path, "cfpeek.rve_path", arrays=names, meta=RVEResult.META + ("info", "controls"),
+                               attrs=("analysis", "dP_req"), require_digest=require_digest)
+        except KeyError as e:
+            raise DataError(path, f"incomplete RVE path record ({e.args[0] if e.args else e})") from None
+        end = RVEResult(**{k: d[f"end/{k}"] for k in RVEResult.ARRAYS}, **{k: d[k] for k in RVEResult.META},
+                        analysis=str(d["analysis"]), dP_req=float(d["dP_req"]))
+        res = cls(end, np.asarray(d["rate_index"]), {k: d[f"steps/{k}"] for k in STEP_ARRAYS}, d["info"],
+                  d["controls"])
+        problem = res.problem()
+        if problem is not None:
+            raise DataError(path, problem)
+        return res
+
+    def problem(self) -> str | None:
+        """What makes this record implausible (None if nothing): the end values'
+        :meth:`~micro.rve_result.RVEResult.problem`, an analysis other than 'path', step
+        arrays of the wrong shape or not finite, step rows not grouped by rate, strains
+        not growing along a path, R_f τ_RVE ≠ τ_fric, f_move outside [0, 1], a gap below
+        the clearance."""
+        try:
+            return self._problem()
+        except (KeyError, TypeError, ValueError, IndexError) as e:
+            return f"malformed RVE path record ({type(e).__name__}: {e})"
+
+    def _problem(self) -> str | None:
+        p = self.end.problem()
+        if p is not None:
+            return p
+        if self.end.analysis != "path":
+            return f"the end values' analysis is {self.end.analysis!r}, not 'path'"
+        idx = np.asarray(self.rate_index)
+        nr = np.asarray(self.end.gamma_dot).size
+        nf = int(self.end.setup["cell"]["n_fibres"])
+        n = idx.size
+        if idx.ndim != 1 or idx.dtype.kind not in "iu" or np.any(np.diff(idx) < 0) or \
+                (n and (idx.min() < 0 or idx.max() >= nr)) or np.unique(idx).size != nr:
+            return "rate_index must list every rate's steps in turn"
+        shapes = {"positions": (n, nf, 2), "spring_force": (n, nf, 2), "area_ratio": (n, 2)}
+        for k in STEP_ARRAYS:
+            a = np.asarray(self.steps[k])
+            if a.shape != shapes.get(k, (n,)):
+                return f"steps/{k} has shape {a.shape}, expected {shapes.get(k, (n,))}"
+            if k != "remeshed" and not np.all(np.isfinite(a.astype(float))):
+                return f"steps/{k} is not finite"
+        s = self.steps
+        for i in range(nr):
+            g = np.abs(s["gamma"][idx == i])
+            if np.any(np.diff(g) <= 0):
+                return f"the strain does not grow along the path of rate {i}"
+        tau, tf, Rf = s["tau_RVE"], s["tau_fric"], s["R_f"]
+        bad = np.where(tau != 0, np.abs(Rf * tau - tf) > 1e-9 * np.maximum(np.abs(tau), np.abs(tf)), Rf != 0)
+        if bad.any():
+            return f"steps/R_f is not tau_fric / tau_RVE at step row {int(np.argmax(bad))}"
+        fm = s["f_move"]
+        if np.any((fm < 0) | (fm > 1)):
+            return "steps/f_move is outside [0, 1]"
+        clearance = float(self.end.setup["cell"]["clearance_um"])
+        if np.any(s["min_gap"] < clearance * (1 - 1e-6)) or not math.isfinite(clearance):
+            return "steps/min_gap falls below the clearance"
+        return None
