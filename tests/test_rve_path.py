@@ -35,6 +35,34 @@ def _fixed_steps(m, n):
     m.min_steps = m.max_steps = n
 
 
+def test_rigid_fibre_motion_translates_the_fibres_and_keeps_the_sides_straight(newt):
+    """Every fibre surface node moves with its fibre; the South and North side nodes
+    keep their y exactly (x free); the reference comes back exactly."""
+    m = newt._first_mesh()
+    mo, cm = m.motion, m.cm
+    rng = np.random.default_rng(1)
+    shift = 0.003 * rng.standard_normal(newt.X0.shape)  # µm: well inside the narrowest gaps (0.02 µm)
+    x0 = mo.x_ref[:, :2]
+    side = (np.abs(x0[:, 1]) < 1e-9) | (np.abs(x0[:, 1] - newt.setup.cell.Ly) < 1e-9)
+    try:
+        mo.move_to(shift)
+        x = cm.mesh.geometry.x[:, :2]
+        assert side.any() and np.all(x[side, 1] == x0[side, 1])
+        assert np.abs(x[side, 0] - x0[side, 0]).max() > 0  # the side nodes slide along the sides
+        for k, f in enumerate(newt.setup.cell.fibres):  # surface nodes: on the translated circle
+            c = newt.X0[k] + shift[k]
+            dx = x0[:, 0] - newt.X0[k, 0]
+            dx -= newt.setup.cell.Lx * np.round(dx / newt.setup.cell.Lx)
+            on = np.abs(np.hypot(dx, x0[:, 1] - newt.X0[k, 1]) - f.r) < 1e-9
+            np.testing.assert_allclose(x[on] - x0[on], np.broadcast_to(shift[k], (on.sum(), 2)), atol=1e-12)
+        lo, hi = mo.area_ratio
+        assert 0.2 < lo <= 1.0 <= hi < 5.0
+    finally:
+        mo.restore()
+    assert np.array_equal(cm.mesh.geometry.x, mo.x_ref)
+    del c
+
+
 def test_stokes_reversibility_at_second_order(newt):
     """Newtonian melt, no springs: sheared to γ and back, every fibre returns to its
     start within the step error, which falls at the AB2 order."""

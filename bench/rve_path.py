@@ -1,0 +1,119 @@
+"""The RVE along its strain path (issue 15, first stage): one arrangement, the paper's 15
+rates, coarse mesh, 0 → 5 % (micro.rve_path), beside the fixed-packing quasi-steady and
+transient (elastic springs) analyses on the same mesh.
+
+    .venv/bin/python bench/rve_path.py [--rates 0.01 1] [--seed 0] [--mesh coarse]
+    .venv/bin/mpiexec -n 2 .venv/bin/python bench/rve_path.py     # the rates split over the ranks
+
+Prints per rate the steps, remeshes, wall time and the cost of a step over one assembly +
+LU of that step's mesh; then the table numbers at 5 % (γ̇3 where f_move reaches 0.955,
+τ_y,max, the melt's share 1 − R_f there, f_move at 0.01, 0.5 and 4 1/s, the last movers)
+for the path and the two fixed-packing analyses. Wall times are of the work after the
+imports (DOLFINx's forms compiled on first use are included in the first rate of each
+rank). Last line: the JSON of CONVENTIONS.md, also in bench/results/rve_path.json.
+"""
+
+import argparse
+import math
+import time
+
+import numpy as np
+from _common import finish, machine, peak_rss_mb
+
+from micro.fe import MPI, versions
+from micro.rates import PAPER_RATES, merge_rates
+from micro.rve import RVEModel
+from micro.rve_path import ClearanceError, RVEPath, RVEPathResult
+from micro.rve_setup import RVESetup
+from micro.table import RheologyTable
+
+p = argparse.ArgumentParser()
+p.add_argument("--rates", type=float, nargs="+", default=list(PAPER_RATES))
+p.add_argument("--seed", type=int, default=0)
+p.add_argument("--mesh", default="coarse")
+p.add_argument("--steps", type=int, default=20, help="time steps of the fixed-packing transient")
+args = p.parse_args()
+world = MPI.COMM_WORLD
+say = print if world.rank == 0 else (lambda *a, **k: None)
+rates = np.sort(np.asarray(args.rates, dtype=float))
+
+
+def summary(res) -> dict:
+    """The table's numbers of one analysis (one arrangement)."""
+    t = RheologyTable.from_results([res])
+    g = t.gamma_dot
+    ry = t.rate_y_max
+    share = 1.0 - float(np.interp(math.log10(ry), np.log10(g), t.R_f)) if math.isfinite(ry) else math.nan
+    order = res.last_to_move()
+    last_rate = order[-1][1] if order else math.nan
+    at = {f"{x:g}": float(res.f_move[int(np.argmin(abs(np.log(g / x))))]) for x in (0.01, 0.5, 4.0)}
+    return {"rate_y_max_1_per_s": ry, "tau_y_max_Pa": t.tau_y_max, "melt_share_of_tau_y_max": share,
+            "f_move_at": at, "last_movers": {"rate_1_per_s": last_rate, "fibres": [k for k, v in order if v == last_rate]},
+            "f_move": res.f_move.tolist(), "tau_RVE_Pa": res.tau_RVE.tolist(), "R_f": res.R_f.tolist()}
+
+
+# the rates over the ranks: each rank its own path model, largest step counts spread
+mine = rates[world.rank::world.size]
+t0 = time.perf_counter()
+setup = RVESetup(seed=args.seed)
+model = RVEPath(setup, law="maxwell", mesh=args.mesh, comm=MPI.COMM_SELF)
+done, failed = [], []
+for rate in mine:  # a rate whose gaps would close below d_cl needs contact (not built): recorded, skipped
+    try:
+        done.append(model.run([rate], show_progress=False))
+    except ClearanceError as e:
+        failed.append({"rate_1_per_s": float(rate), "error": str(e)})
+model.close()
+res = None
+for r in done:
+    res = r if res is None else RVEPathResult(merge_rates(res.end, r.end), np.concatenate(
+        [res.rate_index, r.rate_index + res.end.gamma_dot.size]), {k: np.concatenate([res.steps[k], r.steps[k]])
+                                                                   for k in res.steps}, res.info + r.info, res.controls)
+failed = sum(world.allgather(failed), [])
+wall_mine = time.perf_counter() - t0
+parts = world.gather(res, root=0)
+walls = world.gather(wall_mine, root=0)
+wall_path = time.perf_counter() - t0
+if world.rank == 0:
+    parts = [r for r in parts if r is not None]
+    end = parts[0].end
+    for r in parts[1:]:
+        end = merge_rates(end, r.end)
+    per_rate = sorted((dict(i) for r in parts for i in r.info), key=lambda d: d["rate"])
+    ratios = []
+    for r in parts:
+        s = r.steps
+        keep = ~s["remeshed"]
+        ratios.append(s["wall_s"][keep] / s["factorise_s"][keep])
+    ratios = np.concatenate(ratios)
+    tot_steps = sum(d["steps"] for d in per_rate)
+    tot_fact = sum(float(r.steps["factorise_s"].sum()) for r in parts)
+    tot_wall = sum(float(r.steps["wall_s"].sum()) for r in parts)
+    for d in per_rate:
+        say(f"{d['rate']:8.3g} 1/s: {d['steps']:3d} steps, {d['remeshes']} remeshes, {d['floor_steps']} at the floor, "
+            f"{d['wall_s']:.1f} s")
+    for f in failed:
+        say(f"{f['rate_1_per_s']:8.3g} 1/s: not run to 5 %: {f['error']}")
+    say(f"step cost / (assembly + LU): median {np.median(ratios):.2f}, max {ratios.max():.2f} (steps without a "
+        f"remesh); all steps with the remeshes: {tot_wall / tot_fact:.2f}")
+    t1 = time.perf_counter()
+    fixed = RVEModel(setup, law="maxwell", mesh=args.mesh, comm=MPI.COMM_SELF)
+    qs = fixed.run(end.gamma_dot, show_progress=False)  # the rates the path reached 5 % at
+    tr = fixed.run(end.gamma_dot, analysis="transient", n_steps=args.steps, show_progress=False)
+    fixed.close()
+    wall_fixed = time.perf_counter() - t1
+    rows = {"path": summary(end), "fixed_quasi_steady": summary(qs), f"fixed_transient_{args.steps}_steps": summary(tr)}
+    for name, r in rows.items():
+        say(f"{name:>26}: γ̇3 {r['rate_y_max_1_per_s']:.3g} 1/s, τ_y,max {r['tau_y_max_Pa']:.4g} Pa, melt share "
+            f"{r['melt_share_of_tau_y_max']:.3f}, f_move {r['f_move_at']}, last movers {r['last_movers']}")
+    figures = {"wall_s": wall_path, "wall_per_rank_s": walls, "wall_fixed_packing_s": wall_fixed,
+               "peak_rss_mb": peak_rss_mb(), "ranks": world.size, "seed": args.seed, "mesh": args.mesh,
+               "dofs": end.mesh.get("dofs"), "rates": rates.tolist(), "per_rate": per_rate,
+               "rates_needing_contact": failed, "steps_total": tot_steps,
+               "step_cost_over_assembly_lu": {"median": float(np.median(ratios)), "max": float(ratios.max()),
+                                              "all_steps_with_remeshes": tot_wall / tot_fact},
+               "targets": {"wall_s": 180.0, "step_cost_over_assembly_lu": 2.0},
+               "controls": parts[0].controls, "analyses": rows,
+               "paper": {"rate_y_max_1_per_s": 4.0, "f_move_at_0.5": 0.63},
+               "machine": machine(), "versions": versions()}
+    finish("rve_path", figures)
