@@ -66,7 +66,7 @@ from .melt import MultiModeMaxwell
 from .rve_balance import (basis_columns, check_linear_law, free_velocities, frame_velocity, measure, p_min_and_banded,
                           pressure_stats, resistance_matrix)
 from .rates import PAPER_RATES
-from .rve_result import PRESSURE_STATS, RVEResult
+from .rve_result import PRESSURE_STATS, RVEResult, per_rate_arrays
 from .rve_setup import RVESetup, rve_cell
 from .sweeps import SweepEntry, entry_key, run_sweep
 
@@ -227,16 +227,7 @@ class RVEModel:
         st = self.setup
         nf = len(st.cell.fibres)
         nr = rates.size
-        out = {k: np.zeros(nr) for k in ("tau_RVE", "tau_fric", "eta_RVE", "R_f", "f_move", "P_min")}
-        out["n_sliding"] = np.zeros(nr, dtype=int)
-        out["banded"] = np.zeros(nr, dtype=bool)
-        out["pressure_stats"] = np.zeros((nr, len(PRESSURE_STATS)))
-        for k in ("U", "displacement", "spring_force"):
-            out[k] = np.zeros((nr, nf, 2))
-        out["sliding"] = np.zeros((nr, nf, 2), dtype=bool)
-        out["moved"] = np.zeros((nr, nf), dtype=bool)
-        out["D_p"] = np.zeros((nr, nf))
-        out["D_s"] = np.zeros((nr, nf))
+        out = per_rate_arrays(nr, nf)
         t0 = time.perf_counter()
         for i, rate in enumerate(progress(rates, desc="RVE rates", comm=self.comm, enable=show_progress)):
             self._one_rate(i, float(rate), out)

@@ -46,7 +46,6 @@ Units: µm, µm/s, 1/s, s, µN per µm of fibre, Pa.
 from __future__ import annotations
 
 import logging
-import math
 import time
 
 import numpy as np
@@ -59,7 +58,7 @@ from .rates import PAPER_RATES
 from .rve_balance import (basis_columns, check_linear_law, free_velocities, measure, p_min_and_banded, pressure_stats,
                           resistance_matrix)
 from .rve_path_result import STEP_ARRAYS, RVEPathResult
-from .rve_result import PRESSURE_STATS, RVEResult
+from .rve_result import RVEResult, per_rate_arrays
 from .rve_setup import RVESetup
 
 __all__ = ["RVEPath", "RVEPathResult", "ClearanceError", "run_rve_path"]
@@ -250,7 +249,7 @@ class RVEPath:
         m0 = self._first_mesh()
         comm = self.comm
         t_all = time.perf_counter()
-        cols, nf = self.cols, self.X0.shape[0]
+        cols = self.cols
         n = len(cols)
         sign = -1.0 if reverse else 1.0
         c0 = sign * rate * st.cell.Ly
@@ -364,16 +363,7 @@ class RVEPath:
         self._first_mesh()
         st = self.setup
         nf, nr = self.X0.shape[0], rates.size
-        out = {k: np.zeros(nr) for k in ("tau_RVE", "tau_fric", "eta_RVE", "R_f", "f_move", "P_min")}
-        out["n_sliding"] = np.zeros(nr, dtype=int)
-        out["banded"] = np.zeros(nr, dtype=bool)
-        out["pressure_stats"] = np.zeros((nr, len(PRESSURE_STATS)))
-        for k in ("U", "displacement", "spring_force"):
-            out[k] = np.zeros((nr, nf, 2))
-        out["sliding"] = np.zeros((nr, nf, 2), dtype=bool)
-        out["moved"] = np.zeros((nr, nf), dtype=bool)
-        out["D_p"] = np.zeros((nr, nf))
-        out["D_s"] = np.zeros((nr, nf))
+        out = per_rate_arrays(nr, nf)
         steps, info = [], []
         for i, rate in enumerate(progress(rates, desc="RVE path rates", comm=self.comm, enable=show_progress)):
             p = self.path(float(rate), show_progress=show_progress)

@@ -20,7 +20,7 @@ from .errors import DataError
 from .io import read_h5_record, write_h5_record
 from .rates import same_rate
 
-__all__ = ["RVEResult", "PRESSURE_STATS", "ANALYSES"]
+__all__ = ["RVEResult", "PRESSURE_STATS", "ANALYSES", "per_rate_arrays"]
 
 #: The analyses an RVE result may come from: the fixed packing's (:mod:`micro.rve`) and
 #: the end of the strain path (:mod:`micro.rve_path`).
@@ -31,6 +31,24 @@ ANALYSES = ("quasi-steady", "transient", "path")
 #: mean and standard deviation of log10 |P| (P in Pa).
 #: NaN where there is no pressure of that sign.
 PRESSURE_STATS = ("frac_pos", "mean_log_pos", "std_log_pos", "frac_neg", "mean_log_neg", "std_log_neg")
+
+
+def per_rate_arrays(n_rates: int, n_fibres: int) -> dict:
+    """Zeroed per-rate arrays of an :class:`RVEResult` sweep, filled rate by rate by the
+    analyses (:mod:`micro.rve`, :mod:`micro.rve_path`): the scalars per rate, the fibre
+    vectors (µm/s, µm, µN per µm) and flags per rate and fibre."""
+    nr, nf = n_rates, n_fibres
+    out = {k: np.zeros(nr) for k in ("tau_RVE", "tau_fric", "eta_RVE", "R_f", "f_move", "P_min")}
+    out["n_sliding"] = np.zeros(nr, dtype=int)
+    out["banded"] = np.zeros(nr, dtype=bool)
+    out["pressure_stats"] = np.zeros((nr, len(PRESSURE_STATS)))
+    for k in ("U", "displacement", "spring_force"):
+        out[k] = np.zeros((nr, nf, 2))
+    out["sliding"] = np.zeros((nr, nf, 2), dtype=bool)
+    out["moved"] = np.zeros((nr, nf), dtype=bool)
+    out["D_p"] = np.zeros((nr, nf))
+    out["D_s"] = np.zeros((nr, nf))
+    return out
 
 
 @dataclass
