@@ -2,7 +2,7 @@
 number but the timings and the machine's, in the JSON figures and the HDF5 result
 files, as the largest relative difference per file.
 
-    .venv/bin/python bench/compare_results.py --base REV [--out NAME]
+    .venv/bin/python bench/compare_results.py --base REV [--rerun DIR] [--out NAME]
 
 Used to show that a change that should not change the numbers (a refactoring) does not:
 re-run the benchmarks, then compare with the revision before the change. A number is
@@ -11,6 +11,13 @@ re-run the benchmarks, then compare with the revision before the change. A numbe
 or the machine, the versions or a provenance record. Both files must hold the same keys
 and shapes; a key in one only is reported. Writes ``bench/results/NAME.json``
 (default ``compare_results``) and prints the same object as its last line.
+
+``--rerun DIR``: a checkout of REV (``git worktree add --detach DIR REV``) in which some
+benchmarks were run again on REV's code. A result committed at REV can be older than
+REV's code (a benchmark not re-run after a later change); for every file that DIR holds
+and that differs from the committed one, the comparison is made against DIR's (the same
+code, run again), and the file's entry also gives the difference to the committed one
+(``committed_max_rel_diff``) and says which base it used (``base``).
 """
 
 from __future__ import annotations
@@ -101,8 +108,10 @@ def _diff(a: dict, b: dict) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--base", required=True, help="the git revision to compare with")
+    ap.add_argument("--rerun", default=None, help="a checkout of the base revision with benchmarks run again")
     ap.add_argument("--out", default="compare_results")
     args = ap.parse_args()
+    rerun = Path(args.rerun).resolve() if args.rerun else None
     t0 = time.perf_counter()
     files = {}
     for p in sorted(RESULTS.rglob("*")):
@@ -113,17 +122,24 @@ def main() -> int:
         if old is None:
             files[rel] = {"status": "new (not in the base revision)"}
             continue
-        if p.suffix == ".json":
-            a, b = _numbers(json.loads(old)), _numbers(json.loads(p.read_text()))
+        read = (lambda data: _numbers(json.loads(data))) if p.suffix == ".json" else _h5_numbers
+        b = read(p.read_bytes())
+        again = rerun / rel if rerun is not None else None
+        if again is not None and again.is_file() and again.read_bytes() != old:
+            files[rel] = _diff(read(again.read_bytes()), b)
+            files[rel]["base"] = f"{args.base}, run again"
+            files[rel]["committed_max_rel_diff"] = _diff(read(old), b)["max_rel_diff"]
         else:
-            a, b = _h5_numbers(old), _h5_numbers(p.read_bytes())
-        files[rel] = _diff(a, b)
+            files[rel] = _diff(read(old), b)
+            files[rel]["base"] = f"{args.base}, committed"
         f = files[rel]
         print(f"{rel}: {f['numbers']} numbers, largest relative difference {f['max_rel_diff']:.3g}"
               + (f" ({f['where']})" if f["where"] else "") + (f"; in one only: {f['only_in_one']}" if f["only_in_one"]
                                                                 else ""), flush=True)
     compared = [f for f in files.values() if "max_rel_diff" in f]
-    summary = {"bench": args.out, "base": args.base, "wall_s": time.perf_counter() - t0,
+    summary = {"bench": args.out, "base": args.base, "rerun": sorted(k for k, f in files.items()
+                                                                      if f.get("base", "").endswith("again")),
+               "wall_s": time.perf_counter() - t0,
                "files_compared": len(compared),
                "max_rel_diff": max((f["max_rel_diff"] for f in compared), default=0.0),
                "identical_files": sum(f["max_rel_diff"] == 0.0 and not f["only_in_one"] for f in compared),

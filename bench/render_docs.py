@@ -388,7 +388,51 @@ def rve() -> str:
                   + "; 20 steps: " + " / ".join(f"{v:.5g}" for v in conv["levels"][0]["eta_transient"]) + ".", "",
                   "![error against run time](rve_convergence.png)", ""]
     L += rve_ingredients_section()
+    L += rve_path_section()
     return "\n".join(L)
+
+
+def rve_path_section() -> list[str]:
+    """The strain path (issue 15, first stage) against the fixed packing, from
+    bench/results/rve_path.json."""
+    rp = load("rve_path")
+    if rp is None:
+        return []
+    an = rp["analyses"]
+    L = ["", "## The strain path: the packing moving over the 5 %", "",
+         f"`.venv/bin/mpiexec -n {rp['ranks']} .venv/bin/python bench/rve_path.py` → `bench/results/rve_path.json`: "
+         f"seed {rp['seed']}, `{rp['mesh']}` mesh ({rp['dofs']} dofs), quasi-steady melt, the paper's elastic-plastic "
+         f"springs carried from step to step, {rp['controls']['stepper']} steps adaptive to the gaps (no gap changes "
+         f"by more than {rp['controls']['gap_fraction']:g} of itself per step), remeshed when a cell's area ratio "
+         f"leaves [{rp['controls']['remesh_area_ratio']:g}, {1 / rp['controls']['remesh_area_ratio']:g}]. Beside it, "
+         "the fixed packing on the same mesh and the same rates.", ""]
+    if rp.get("rates_needing_contact"):
+        L += ["Rates where a gap would close below d_cl before 5 % (fibre contact, issue 15 item 2, is not built: "
+              "these rates are left out of all three columns):", ""]
+        L += [f"* {x['rate_1_per_s']:g} 1/s: {x['error'].split(': ', 1)[-1]}" for x in rp["rates_needing_contact"]]
+        L.append("")
+    L += ["| at 5 % | path | fixed, quasi-steady | fixed, transient (20 steps) |", "|---|---|---|---|"]
+    keys = [("path", "path"), ("fixed_quasi_steady", "qs"), ("fixed_transient_20_steps", "tr")]
+
+    def cells(fn):
+        return " | ".join(fn(an[k]) for k, _ in keys)
+    L.append("| γ̇3 (1/s) | " + cells(lambda a: f"{a['rate_y_max_1_per_s']:.3g}") + " |")
+    L.append("| τ_y,max (kPa) | " + cells(lambda a: f"{a['tau_y_max_Pa'] / 1e3:.3g}") + " |")
+    L.append("| the melt's share of τ_y,max | " + cells(lambda a: f"{a['melt_share_of_tau_y_max']:.3f}") + " |")
+    L.append("| f_move at 0.01 / 0.5 / 4 1/s | " + cells(
+        lambda a: " / ".join(f"{a['f_move_at'][x]:.3f}" for x in ("0.01", "0.5", "4"))) + " |")
+    L.append("| last movers | " + cells(
+        lambda a: f"{', '.join(str(k) for k in a['last_movers']['fibres'])} at {a['last_movers']['rate_1_per_s']:g} 1/s")
+        + " |")
+    sc = rp["step_cost_over_assembly_lu"]
+    L += ["", f"Cost: {rp['wall_s']:.0f} s for the path over {len(rp['per_rate'])} rates on {rp['ranks']} ranks "
+          f"(target ≤ {rp['targets']['wall_s']:.0f} s), {rp['steps_total']} steps; a step without remeshing costs "
+          f"{sc['median']:.2f} × one assembly + LU of its mesh (median; max {sc['max']:.2f}; "
+          f"{sc['all_steps_with_remeshes']:.2f} over all steps with the remeshes; target ≤ "
+          f"{rp['targets']['step_cost_over_assembly_lu']:g} ×).", "",
+          "| rate (1/s) | steps | remeshes | wall (s) |", "|---|---|---|---|"]
+    L += [f"| {x['rate']:.3g} | {x['steps']} | {x['remeshes']} | {x['wall_s']:.1f} |" for x in rp["per_rate"]]
+    return L
 
 
 def rve_ingredients_section() -> list[str]:
@@ -410,12 +454,13 @@ def rve_ingredients_section() -> list[str]:
          "(seed: rate) | η/η_PEEK at 10 / 100 1/s |", "|---|---|---|---|---|---|---|---|"]
     for name, r in ing["rows"].items():
         fm = r["f_move_at"]
-        last = "; ".join(f"{x['seed']}: {x['rate_1_per_s']:g}" for x in r["last_movers"])
+        last = "; ".join(f"{x['seed']}: " + (f"{x['rate_1_per_s']:.3g}" if x["rate_1_per_s"] is not None
+                                              else "some never (to 1000)") for x in r["last_movers"])
         ev = r["eta_over_eta_PEEK_at"]
         L.append(f"| {name} | {r['analysis']} | {r['rate_y_max_1_per_s']:.3g} | {r['tau_y_max_Pa'] / 1e3:.3g} | "
                  f"{r['melt_share_of_tau_y_max']:.3f} | {fm['0.01']:.3f} / {fm['0.5']:.3f} / {fm['4']:.3f} | {last} | "
                  f"{ev['10']:.1f} / {ev['100']:.1f} |")
-    st = ing.get("steps", {})
+    st = ing.get("step_ladder", {})
     if st:
         L += ["", f"Step ladder of the transient rows (seed {next(iter(st.values()))['seed']}): f_move at 0.5 and 4 1/s, "
               "and the relative difference of τ_RVE at 0.5 and 4 1/s to the finest ladder step:", "",
@@ -580,20 +625,33 @@ def refactor() -> str:
     r = load("compare_results")
     if r is None:
         return ""
+    rerun = r.get("rerun", [])
     L = ["# The numbers after the foundation refactoring (issue 14)", "",
-         f"Every benchmark above was run again on the refactored code, and its numbers compared with those "
-         f"committed at revision `{r['base']}` by `.venv/bin/python bench/compare_results.py --base {r['base']}` "
+         f"Every benchmark above was run again on the refactored code, and its numbers compared with those of "
+         f"revision `{r['base']}` by `.venv/bin/python bench/compare_results.py --base {r['base']} --rerun DIR` "
          "(`bench/results/compare_results.json`): every number of the JSON figures and the HDF5 result files but "
          "the timings, memory sizes, versions and provenance, as the largest relative difference per file.", "",
+         f"DIR is a checkout of `{r['base']}` (`git worktree add --detach DIR {r['base']}`) in which the benchmarks "
+         f"whose committed results were older than that revision's code were run again ({len(rerun)} files: a "
+         "committed result is not re-made by every later change, e.g. the issue-13 fixes). Those files are compared "
+         "with the re-run, the others with the committed result; the column 'committed' gives, for the re-run ones, "
+         "the difference to the stale committed file.", "",
          f"{r['files_compared']} files compared, {r['identical_files']} identical; the largest relative difference "
          f"in any: {r['max_rel_diff']:.3g}.", "",
-         "| file | numbers | largest relative difference | where |", "|---|---|---|---|"]
+         "| file | base | numbers | largest relative difference | where | committed |", "|---|---|---|---|---|---|"]
     for name, f in sorted(r["files"].items()):
         if "max_rel_diff" not in f:
-            L.append(f"| `{name}` | – | {f['status']} | – |")
+            L.append(f"| `{name}` | – | – | {f['status']} | – | – |")
             continue
         only = f" (in one only: {', '.join(f['only_in_one'])})" if f["only_in_one"] else ""
-        L.append(f"| `{name}` | {f['numbers']} | {f['max_rel_diff']:.3g} | `{f['where'] or '–'}`{only} |")
+        com = f"{f['committed_max_rel_diff']:.3g}" if "committed_max_rel_diff" in f else "–"
+        base = "run again" if f.get("base", "").endswith("again") else "committed"
+        L.append(f"| `{name}` | {base} | {f['numbers']} | {f['max_rel_diff']:.3g} | `{f['where'] or '–'}`{only} | "
+                 f"{com} |")
+    L += ["", "The differences that remain are those of runs on 2 MPI ranks, whose own run-to-run scatter on the base "
+          "revision is of the same size (run the benchmark twice on the base on 2 ranks and compare the two files: the "
+          "solver residuals, themselves ≈ 1e-13, differ by a relative 1e-4 between runs), and one file whose "
+          "committed version predates figures the benchmark now writes (`only in one`).", ""]
     return "\n".join(L) + "\n"
 
 

@@ -29,11 +29,12 @@ arrangement, and η_RVE/η_PEEK at 10 and 100 1/s. The transient rows also get a
 ladder on the first arrangement (n_steps 10, 20, 40, 80).
 
 Part ``gaps``: the viscous level against a mesh that refines *inside* the narrowest gaps
-(first arrangement, no springs, quasi-steady): h_min and the elements across a gap
-(h_min 0.02 → 0.0025 µm, 1 → 8 elements across) at the coarse h_max, and at the
-preset's h_max for the two ends.
+(the arrangement with the narrowest fibre–fibre gap, no springs, quasi-steady): h_min and
+the elements across a gap (h_min 0.02 → 0.0025 µm, 1 → 8 elements across) at the coarse
+h_max, and at the preset's h_max for the two ends.
 
-Writes bench/results/rve_ingredients.json (rendered into docs/results/rve.md).
+Writes bench/results/rve_ingredients.json (rendered into docs/results/rve.md); with
+``--part gaps`` at the paper mesh it replaces only the gap ladder in that file.
 """
 
 import argparse
@@ -85,7 +86,7 @@ def summarise(runs, *, count=None) -> dict:
     for r in runs:
         order = r.last_to_move() if count is None else _last_free(r)
         rate = order[-1][1] if order else math.nan
-        last.append({"seed": int(r.setup["seed"]), "rate_1_per_s": rate,
+        last.append({"seed": int(r.setup["seed"]), "rate_1_per_s": rate if math.isfinite(rate) else None,  # None: never
                      "fibres": [k for k, v in order if v == rate]})
     at = {f"{x:g}": float(table.f_move[int(np.argmin(abs(np.log(g / x))))]) for x in (0.01, 0.5, 4.0)}
     visc = {f"{x:g}": float(table.eta_RVE[int(np.argmin(abs(np.log(g / x))))] / ETA_PEEK) for x in (10.0, 100.0)}
@@ -178,13 +179,14 @@ def ingredients() -> tuple[dict, dict]:
                        "tau_rel_diff_to_finest_at": {
                            f"{x:g}": [abs(ld[n].at(x)["tau_RVE"] / ref.at(x)["tau_RVE"] - 1.0) for n in ns]
                            for x in (0.01, 0.5, 4.0, 100.0)}}
-    return rows, {"steps": steps, "walls_s": {k: float(np.sum(v)) for k, v in walls.items()}}
+    return rows, {"step_ladder": steps, "walls_s": {k: float(np.sum(v)) for k, v in walls.items()}}
 
 
 def gaps() -> dict:
-    """The viscous level (no springs, quasi-steady, first arrangement) on meshes refined
-    inside the gaps."""
-    seed = args.seeds[0]
+    """The viscous level (no springs, quasi-steady) on meshes refined inside the gaps, for
+    the packing of ``args.seeds`` with the narrowest fibre–fibre gap."""
+    narrowest = {s: float(rve_cell(s).min_gap()[0]) for s in args.seeds}
+    seed = min(narrowest, key=narrowest.get)
     h_max_coarse = MESH_PRESETS["coarse"]["h_max"]
     rungs = [(h_max_coarse, 0.02, 1.0), (h_max_coarse, 0.01, 2.0), (h_max_coarse, 0.005, 4.0),
              (h_max_coarse, 0.0025, 8.0)]
@@ -192,7 +194,6 @@ def gaps() -> dict:
         hp = MESH_PRESETS[args.mesh]["h_max"]
         rungs += [(hp, MESH_PRESETS[args.mesh]["h_min"], MESH_PRESETS[args.mesh]["gap_elements"]),
                   (hp, 0.0025, 8.0)]
-    cell = rve_cell(seed)
     out = []
     for h_max, h_min, ge in rungs:
         t0 = time.perf_counter()
@@ -204,9 +205,9 @@ def gaps() -> dict:
                "wall_s": time.perf_counter() - t0}
         m.close()
         out.append(row)
-        say(f"gaps: h_max {h_max:g} h_min {h_min:g} x{ge:g}: {row['triangles']} triangles, "
+        say(f"gaps: seed {seed}, h_max {h_max:g} h_min {h_min:g} x{ge:g}: {row['triangles']} triangles, "
             f"eta/eta_PEEK {np.round(row['eta_over_eta_PEEK'], 3)} ({row['wall_s']:.1f} s)")
-    return {"seed": seed, "narrowest_gap_um": float(cell.min_gap()[0]),
+    return {"seed": seed, "narrowest_gap_um": narrowest[seed], "narrowest_gap_per_seed_um": narrowest,
             "rates_1_per_s": [10.0, 100.0], "rungs": out}
 
 
@@ -227,6 +228,22 @@ if args.part in ("all", "gaps"):
     figures["gaps"] = gaps()
 figures["wall_s_total"] = time.perf_counter() - t_all
 suffix = "" if args.part == "all" and args.mesh == "paper" else f"_{args.part}_{args.mesh}"
+if args.part == "gaps" and args.mesh == "paper" and comm.rank == 0:
+    import json
+
+    from _common import RESULTS
+
+    old = RESULTS / "rve_ingredients.json"
+    if old.exists():  # the rows stay those of the full run; the gap ladder is replaced
+        kept = json.loads(old.read_text())
+        kept["gaps"] = figures["gaps"]
+        kept["gaps_wall_s"] = figures["wall_s_total"]
+        figures = {k: v for k, v in kept.items() if k not in ("bench", "wall_s", "peak_rss_mb", "mpi_ranks",
+                                                               "versions", "machine")}
+        figures["wall_s_total"] = kept["wall_s"]
+        suffix = ""
+figures = comm.bcast(figures, root=0)
+suffix = comm.bcast(suffix, root=0)
 finish(f"rve_ingredients{suffix}", {"wall_s": figures.pop("wall_s_total"), **figures,
                                     "peak_rss_mb": comm.allreduce(peak_rss_mb(), op=MPI.SUM), "mpi_ranks": comm.size,
                                     "versions": versions(), "machine": machine()}, rank=comm.rank)
