@@ -182,15 +182,15 @@ def test_linear_melt_needs_no_newton_and_no_springs_no_friction_solve(tmp_path, 
     """A Newtonian (or linear Maxwell) melt is one factorisation, never Newton; an RVE
     without springs never calls the friction solvers."""
     import micro.fibre_flow
-    import micro.rve
+    import micro.rve_balance
     from macro.pipeline import run_scene
 
     def refuse(*a, **k):
         raise AssertionError("called although the scene does not need it")
 
     monkeypatch.setattr(micro.fibre_flow.FibreFlowSolver, "_newton", refuse)
-    monkeypatch.setattr(micro.rve, "solve_threshold_springs", refuse)
-    monkeypatch.setattr(micro.rve, "solve_threshold_springs_floating", refuse)
+    monkeypatch.setattr(micro.rve_balance, "solve_threshold_springs", refuse)  # the RVE's stick/slip lives there
+    monkeypatch.setattr(micro.rve_balance, "solve_threshold_springs_floating", refuse)
     sc = parse_scene('name = "lin"\n[melt]\nlaw = "newtonian"\neta = 421.0\n[two_fibre]\nmesh = "coarse"\n'
                      'rates = [0.01, 100.0]\nvariants = ["friction"]\n[rve]\nmesh = "coarse"\nseeds = [0]\n'
                      'rates = [0.01, 100.0]\nsprings = false\n')
