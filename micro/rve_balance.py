@@ -10,7 +10,8 @@ rotation, if free) of every free fibre. From it:
   column j moves at unit rate (µN per µm per µm/s);
 * :func:`free_velocities`: the free fibres' velocities (µm/s) balanced by the springs,
   rigid-plastic or elastic-plastic (one implicit step of stiffness κ = (F_s/δ_s)·Δt),
-  through :func:`~micro.friction.solve_threshold_springs`;
+  through :func:`~micro.friction.solve_threshold_springs`; with contact constraints at the
+  clearance, :func:`free_velocities_in_contact` (:mod:`micro.contact`);
 * :func:`measure`: τ_RVE, τ_fric (Pa), R_f, f_move, the fibres' velocities, displacements,
   spring and drag forces at one instant; :func:`pressure_stats`: the melt pressure
   statistics (log10 Pa).
@@ -28,7 +29,8 @@ from .friction import solve_threshold_springs, solve_threshold_springs_floating
 from .melt import GeneralizedNewtonian
 from .rve_setup import TAU_UNIT
 
-__all__ = ["check_linear_law", "basis_columns", "resistance_matrix", "frame_velocity", "free_velocities",
+__all__ = ["check_linear_law", "basis_columns", "resistance_matrix", "frame_velocity", "spring_problem",
+           "free_velocities", "free_velocities_in_contact",
            "measure", "pressure_stats", "p_min_and_banded"]
 
 
@@ -80,21 +82,45 @@ def frame_velocity(setup, cols, rate: float) -> np.ndarray:
     return a
 
 
+def spring_problem(setup, M, e, c0_eff, h_free):
+    """The free unknowns' problem: (R, b, F_s, unknowns per fibre), the melt force on them
+    −(R U + b) = e·M_ff U + M_ff h + M_f0 c0_eff (µN per µm), F_s per unknown (µN per µm;
+    x and y of each free fibre when the springs are on)."""
+    R = -e * M[1:, 1:]
+    b = -(M[1:, 1:] @ h_free) - M[1:, 0] * c0_eff
+    Fs = np.zeros(R.shape[0])
+    dpf = 3 if setup.rotation == "free" else 2
+    if setup.springs:
+        Fs.reshape(-1, dpf)[:, :2] = setup.F_s
+    return R, b, Fs, dpf
+
+
+def free_velocities_in_contact(setup, M, e, c0_eff, N, h, kappa=None, z_prev=None):
+    """As :func:`free_velocities` (platens) with contact constraints N U ≥ h on the free
+    unknowns (rows dimensionless, h in µm/s), solved together with the springs by
+    :func:`~micro.contact.solve_springs_in_contact`. Returns (U, spring force, sliding,
+    the :class:`~micro.contact.ContactSolution`)."""
+    from .contact import solve_springs_in_contact
+
+    R, b, Fs, dpf = spring_problem(setup, M, e, c0_eff, np.zeros(M.shape[0] - 1))
+    sol = solve_springs_in_contact(R, b, Fs, N, h, stiffness=kappa if np.any(Fs > 0) else None,
+                                   previous=z_prev if np.any(Fs > 0) else None)
+    sliding = sol.sliding.copy()
+    if setup.springs and setup.F_s == 0:  # springs with no threshold: every fibre is free to move
+        sliding.reshape(-1, dpf)[:, :2] = True
+    return sol.U, sol.spring_force, sliding, sol
+
+
 def free_velocities(setup, M, e, c0_eff, h_free, kappa=None, z_prev=None, frame=None):
     """Velocities of the free unknowns (µm/s): melt force e·M_ff U + M_ff h + M_f0 c0_eff
     balanced by the springs (rigid-plastic, or elastic-plastic with step stiffness
     ``kappa`` and previous balance forces ``z_prev``, µN per µm), which resist the motion
     relative to ``frame``. Returns (U, spring force, sliding)."""
     st = setup
-    R = -e * M[1:, 1:]
-    b = -(M[1:, 1:] @ h_free) - M[1:, 0] * c0_eff
+    R, b, Fs, dpf = spring_problem(st, M, e, c0_eff, h_free)
     n = R.shape[0]
     if n == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool)
-    Fs = np.zeros(n)
-    dpf = 3 if st.rotation == "free" else 2
-    if st.springs:
-        Fs.reshape(-1, dpf)[:, :2] = st.F_s
     if st.loading == "periodic":
         S = np.zeros((2, n))  # the free motions: every fibre translating with the melt
         S[0, 0::dpf] = S[1, 1::dpf] = 1.0

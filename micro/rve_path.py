@@ -55,11 +55,15 @@ from .checks import positive, rates_array, whole_number
 from .errors import InputError, RunError
 from .geometry import Fibre, PeriodicCell
 from .rates import PAPER_RATES
+from .contact import InfeasibleContactError
 from .rve_balance import (basis_columns, check_linear_law, free_velocities, measure, p_min_and_banded, pressure_stats,
                           resistance_matrix)
+from .rve_contact import ContactStep, ContactUnpreventableError, contact_forces
+from .rve_contact import gaps as _gaps
+from .rve_contact import pair_name as _pair_name
 from .rve_path_result import STEP_ARRAYS, RVEPathResult
 from .rve_result import RVEResult, per_rate_arrays
-from .rve_setup import RVESetup
+from .rve_setup import TAU_UNIT, RVESetup
 
 __all__ = ["RVEPath", "RVEPathResult", "ClearanceError", "run_rve_path"]
 
@@ -68,26 +72,9 @@ log = logging.getLogger(__name__)
 
 class ClearanceError(RunError):
     """Two fibre surfaces (or a fibre and a side) would come closer than the clearance
-    d_cl along the path: they would be in contact, which is not built yet."""
-
-
-def _gaps(X, r, Lx, Ly, side_fibres):
-    """Surface gaps (µm) of every fibre pair (the nearest periodic image in x), then of
-    every fibre in ``side_fibres`` to the South and to the North side: (gaps, labels) with
-    labels (i, j) for a pair and (k, -1) South, (k, -2) North."""
-    i, j = np.triu_indices(X.shape[0], 1)
-    dx = X[j, 0] - X[i, 0]
-    dx -= Lx * np.round(dx / Lx)
-    g = np.hypot(dx, X[j, 1] - X[i, 1]) - r[i] - r[j]
-    s = np.asarray(side_fibres, dtype=int)
-    gs = np.concatenate([X[s, 1] - r[s], Ly - X[s, 1] - r[s]])
-    lab = np.concatenate([np.column_stack([i, j]), np.column_stack([np.tile(s, 2), np.repeat([-1, -2], s.size)])])
-    return np.concatenate([g, gs]), lab
-
-
-def _pair_name(lab) -> str:
-    i, j = int(lab[0]), int(lab[1])
-    return f"fibres {i} and {j}" if j >= 0 else f"fibre {i} and the {'South' if j == -1 else 'North'} side"
+    d_cl along the path: without contact (``contact=False``) always; with contact when the
+    constraint cannot prevent it (both members' motions prescribed, or constraints that
+    admit no motion together)."""
 
 
 class _Mesh:
@@ -127,6 +114,11 @@ class RVEPath:
         remesh_area_ratio: remesh when a cell's area ratio to the mesh's reference would
             leave [ratio, 1/ratio] (in (min_area_ratio, 1)).
         min_area_ratio: the mesh motion's own limit (:class:`~micro.ale.MeshMotionError`).
+        contact: hold the pairs at the clearance d_cl by contact constraints solved with
+            the springs (:mod:`micro.rve_contact`, :mod:`micro.contact`); False (default,
+            today's behaviour): a gap closing below d_cl raises :class:`ClearanceError`.
+        contact_margin: the activation margin, a fraction of d_cl: pairs within
+            d_cl (1 + margin) enter the step's problem (default 0.5).
         comm: MPI communicator (default COMM_WORLD).
 
     Raises:
@@ -136,7 +128,7 @@ class RVEPath:
 
     def __init__(self, setup: RVESetup | None = None, *, law="maxwell", mesh=None, gap_fraction: float = 0.25,
                  min_steps: int = 10, max_steps: int = 400, remesh_area_ratio: float = 0.5,
-                 min_area_ratio: float = 0.2, comm=None):
+                 min_area_ratio: float = 0.2, contact: bool = False, contact_margin: float = 0.5, comm=None):
         from .rve import _mesh_spec
 
         self.setup = RVESetup() if setup is None else setup
@@ -159,6 +151,10 @@ class RVEPath:
             raise InputError(f"need 0 < min_area_ratio < remesh_area_ratio < 1, got {min_area_ratio!r}, "
                              f"{remesh_area_ratio!r}")
         self.mesh_name, self.mesh_spec = _mesh_spec(mesh)
+        if not isinstance(contact, bool):
+            raise InputError(f"contact must be True or False, got {contact!r}")
+        self.contact = contact
+        self.contact_margin = positive("contact_margin", contact_margin)
         self.comm = comm
         cell = self.setup.cell
         self.X0 = np.array([[f.x, f.y] for f in cell.fibres])
@@ -267,6 +263,9 @@ class RVEPath:
         elastic = st.springs and st.F_s > 0
         rows = {k: [] for k in STEP_ARRAYS}
         t, V_prev, dt_prev, floor_steps = 0.0, None, None, 0
+        nf, d_cl = self.X0.shape[0], st.cell.clearance
+        cstep = ContactStep(cols, self.radii, st.cell.Lx, st.cell.Ly, free_y, d_cl, self.contact_margin)
+        carried, contacts, pairs = np.zeros(0, dtype=int), [], {}
         g_old, _ = _gaps(X, self.radii, st.cell.Lx, st.cell.Ly, free_y)
         with progress_bar(t_end, desc=f"RVE path at {rate:g} 1/s", comm=comm, enable=show_progress,
                           unit="s") as bar:
@@ -280,8 +279,17 @@ class RVEPath:
                 dt = min(dt_max, t_end - t, 2.0 * dt_prev if dt_prev else dt_max)
                 for _ in range(30):
                     kappa = st.F_s / st.spring_travel * dt if elastic else None
-                    U_f, s_f, sliding = free_velocities(st, M, e, e * c0, np.zeros(n - 1), kappa,
-                                                        z if kappa is not None else None)
+                    if self.contact:  # the step Δ = α V + β of AB2 (Euler first)
+                        alpha = dt if V_prev is None else dt * (1 + 0.5 * dt / dt_prev)
+                        beta = np.zeros_like(X) if V_prev is None else -0.5 * dt * dt / dt_prev * V_prev
+                        cs, err = self._contact_solve(cstep, st, M, e, c0, kappa, z if kappa is not None else None,
+                                                      X, alpha, beta, self._velocities, carried)
+                        if err is not None:
+                            raise ClearanceError(f"RVE path at {rate:g} 1/s, strain γ = {rate * (t + dt):.4g}: {err}")
+                        U_f, s_f, sliding = cs["U"], cs["spring"], cs["sliding"]
+                    else:
+                        U_f, s_f, sliding = free_velocities(st, M, e, e * c0, np.zeros(n - 1), kappa,
+                                                            z if kappa is not None else None)
                     c = np.concatenate([[c0], U_f])
                     V = self._velocities(c)
                     if V_prev is None:
@@ -290,7 +298,10 @@ class RVEPath:
                         w = dt / dt_prev
                         inc = dt * ((1 + 0.5 * w) * V - 0.5 * w * V_prev)
                     g_new, lab = _gaps(X + inc, self.radii, st.cell.Lx, st.cell.Ly, free_y)
-                    change = float(np.max(np.abs(g_new - g_old) / np.maximum(g_old, 1e-300)))
+                    rel = np.abs(g_new - g_old) / np.maximum(g_old, 1e-300)
+                    if self.contact:  # a pair held at d_cl does not cut the step
+                        rel[cs["held"]] = 0.0
+                    change = float(np.max(rel))
                     ok = change <= self.gap_fraction
                     ok, dt_cut = comm.bcast((ok, max(dt_min, dt * 0.9 * self.gap_fraction / change) if not ok
                                              else dt), root=0)
@@ -303,6 +314,11 @@ class RVEPath:
                                 "step (t_end/%d)", rate, rate * (t + dt), change, self.max_steps)
                 i_min = int(np.argmin(g_new))
                 gam = rate * (t + dt)
+                if g_new[i_min] < d_cl * (1 - 1e-6) and self.contact:
+                    raise ClearanceError(
+                        f"RVE path at {rate:g} 1/s: {_pair_name(lab[i_min])} would close to a gap of "
+                        f"{g_new[i_min]:.4g} µm < d_cl = {d_cl:g} µm at strain γ = {gam:.4g} although the contact "
+                        "constraints were solved for")
                 if g_new[i_min] < st.cell.clearance * (1 - 1e-6):
                     raise ClearanceError(
                         f"RVE path at {rate:g} 1/s: {_pair_name(lab[i_min])} would close to a gap of "
@@ -314,9 +330,23 @@ class RVEPath:
                 disp = np.concatenate([[0.0], [(X_new - Xs)[k, d] for (k, d) in cols[1:]]])
                 w_eff = e * c
                 meas = measure(st, b, cols, w_eff, c, z, disp, moved, sliding, c0, t + dt, rate)
-                # force balance on every free fibre: melt + spring = 0
-                free_f = meas["force"][st.free, :2] + meas["spring"][st.free]
-                scale = max(float(np.abs(meas["force"][st.free, :2]).max(initial=0.0)), st.F_s, 1e-300)
+                fc, n_touch = np.zeros((nf, 2)), 0
+                if self.contact:
+                    tch = cs["touching"]
+                    n_touch = int(np.count_nonzero(tch))
+                    fc = contact_forces(cs["lab"][tch], cs["nu"][tch], cs["lam"][tch], nf)
+                    carried = cs["idx"][tch]
+                    for (i, j), lam in zip(cs["lab"][tch], cs["lam"][tch]):
+                        contacts.append((len(rows["dt"]), i, j, lam))
+                        pairs.setdefault((int(i), int(j)), dict(pair=[int(i), int(j)], from_gamma=sign * gam))
+                        pairs[(int(i), int(j))].update(last_gamma=sign * gam)
+                # the platen's force includes the contact forces on the North row
+                tau_c = -float(fc[st.north, 0].sum()) / st.area * TAU_UNIT
+                meas.update(tau=meas["tau"] + tau_c, tau_contact=tau_c, contact=fc)
+                # force balance on every free fibre: melt + spring + contact = 0
+                free_f = meas["force"][st.free, :2] + meas["spring"][st.free] + fc[st.free]
+                scale = max(float(np.abs(meas["force"][st.free, :2]).max(initial=0.0)), st.F_s,
+                            float(np.abs(fc).max(initial=0.0)), 1e-300)
                 last = t + dt >= t_end * (1 - 1e-12)
                 if last:
                     stats = pressure_stats(comm, b, w_eff, st.loading)
@@ -335,7 +365,9 @@ class RVEPath:
                              ("f_move", meas["f_move"]), ("positions", X.copy()), ("spring_force", meas["spring"]),
                              ("min_gap", float(g_new.min())), ("area_ratio", np.array(ratio)),
                              ("remeshed", bool(remeshed)), ("wall_s", wall), ("factorise_s", t_fact),
-                             ("balance", float(np.abs(free_f).max(initial=0.0)) / scale)):
+                             ("balance", float(np.abs(free_f).max(initial=0.0)) / scale),
+                             ("n_contacts", n_touch),
+                             ("tau_contact", tau_c)):
                     rows[k].append(v)
                 bar.update(dt)
         if m is not self._mesh0:
@@ -350,8 +382,23 @@ class RVEPath:
             from .nonlinear import ConvergenceError
 
             raise ConvergenceError(f"RVE path at {rate:g} 1/s: the solution is not finite")
+        touching_end = {(int(i), int(j)): lam for (r, i, j, lam) in contacts if r == len(rows["dt"]) - 1}
+        for k, d in pairs.items():
+            d["force_end"] = float(touching_end.get(k, 0.0))
         return dict(steps=steps, end=end, state=dict(X=X, z=z, moved=moved), remeshes=remeshes,
-                    floor_steps=floor_steps, t_end=t_end, c0=c0, wall_s=time.perf_counter() - t_all)
+                    floor_steps=floor_steps, t_end=t_end, c0=c0, wall_s=time.perf_counter() - t_all,
+                    contacts=np.array(contacts, dtype=float).reshape(-1, 4), contact_pairs=list(pairs.values()))
+
+    def _contact_solve(self, cstep, *args):
+        """:meth:`~micro.rve_contact.ContactStep.solve` on rank 0, its result (or the reason
+        the contact cannot hold, as text) broadcast to every rank: (result, error)."""
+        res = err = None
+        if self.comm.rank == 0:
+            try:
+                res = cstep.solve(*args)
+            except (ContactUnpreventableError, InfeasibleContactError) as ex:
+                err = str(ex)
+        return self.comm.bcast((res, err), root=0)
 
     def run(self, rates=PAPER_RATES, *, show_progress: bool = True) -> RVEPathResult:
         """The path at every rate (1/s, > 0), each from the initial packing."""
@@ -364,7 +411,7 @@ class RVEPath:
         st = self.setup
         nf, nr = self.X0.shape[0], rates.size
         out = per_rate_arrays(nr, nf)
-        steps, info = [], []
+        steps, info, contacts = [], [], []
         for i, rate in enumerate(progress(rates, desc="RVE path rates", comm=self.comm, enable=show_progress)):
             p = self.path(float(rate), show_progress=show_progress)
             en = p["end"]
@@ -378,16 +425,19 @@ class RVEPath:
             out["pressure_stats"][i] = en["pressure_stats"]
             out["P_min"][i], out["banded"][i] = p_min_and_banded(en["pressure_stats"], st.dP_req, st.loading)
             steps.append(p["steps"])
+            contacts.append(p["contacts"])
             info.append(dict(rate=float(rate), steps=int(p["steps"]["dt"].size), remeshes=p["remeshes"],
+                             contacts=p["contact_pairs"],
                              floor_steps=p["floor_steps"], wall_s=p["wall_s"]))
         wall = dict(total_s=time.perf_counter() - t0, mesh_s=self._mesh0.wall_s)
         controls = dict(gap_fraction=self.gap_fraction, min_steps=self.min_steps, max_steps=self.max_steps,
                         remesh_area_ratio=self.remesh_area_ratio, min_area_ratio=self.min_area_ratio,
+                        contact=self.contact, contact_margin=self.contact_margin,
                         stepper="AB2 (Euler first step)")
         end = RVEResult(setup=st.describe(), law=self.law.parameters(), analysis="path", gamma_dot=rates,
                         dP_req=st.dP_req, mesh=dict(self.mesh_info, spec=self.mesh_spec.__dict__),
                         provenance=provenance(self.comm, path=controls), wall_s=wall, **out)
-        return RVEPathResult.from_steps(end, steps, info, controls)
+        return RVEPathResult.from_steps(end, steps, info, controls, contacts)
 
     def close(self) -> None:
         if self._mesh0 is not None:

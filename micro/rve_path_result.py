@@ -11,8 +11,11 @@ end), the springs' forces (µN per µm), the smallest surface gap (µm, at the s
 periodic images and the sides included), the mesh's extreme cell-area ratios to its
 reference, whether the step ended on a new mesh, its wall time and that of its
 assembly + factorisation (s), and the force balance of the free fibres (the largest
-|melt + spring force| over the largest melt force or F_s). Importing this module is light
-(numpy; h5py when a file is read or written).
+|melt + spring + contact force| over the largest melt force, contact force or F_s), the
+number of pairs in contact and the contact forces' share of τ_RVE (Pa; their x-force on
+the North row). Every contact of every step is a row of :attr:`RVEPathResult.contacts`:
+(step row, i, j, λ), λ the contact force in µN per µm, j = −1 / −2 the South / North side.
+Importing this module is light (numpy; h5py when a file is read or written).
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ __all__ = ["RVEPathResult", "STEP_ARRAYS"]
 #: The per-step quantities and their units.
 STEP_ARRAYS = {"gamma": "1", "dt": "s", "tau_RVE": "Pa", "tau_fric": "Pa", "R_f": "1", "f_move": "1",
                "positions": "um", "spring_force": "uN/um", "min_gap": "um", "area_ratio": "1", "remeshed": "bool",
-               "wall_s": "s", "factorise_s": "s", "balance": "1"}
+               "wall_s": "s", "factorise_s": "s", "balance": "1", "n_contacts": "1", "tau_contact": "Pa"}
 
 
 @dataclass
@@ -42,8 +45,12 @@ class RVEPathResult:
         end: the values at the end of each path (γ = the setup's strain), per rate.
         rate_index: (n_rows,) the rate (index into ``end.gamma_dot``) of each step row.
         steps: {name: (n_rows, ...) array} for the names of :data:`STEP_ARRAYS`.
-        info: per rate {'rate', 'steps', 'remeshes', 'floor_steps', 'wall_s'}.
-        controls: the step controls (gap fraction, step bounds, remesh ratio, stepper).
+        info: per rate {'rate', 'steps', 'remeshes', 'floor_steps', 'wall_s', 'contacts'}:
+            'contacts' the pairs that touched, each {'pair': [i, j], 'from_gamma',
+            'last_gamma', 'force_end' (µN per µm at the path's end, 0 if apart)}.
+        controls: the step controls (gap fraction, step bounds, remesh ratio, stepper,
+            contact, contact margin).
+        contacts: (n_c, 4) every contact of every step: (step row, i, j, λ in µN per µm).
     """
 
     end: RVEResult
@@ -51,12 +58,18 @@ class RVEPathResult:
     steps: dict
     info: list = field(default_factory=list)
     controls: dict = field(default_factory=dict)
+    contacts: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
 
     @classmethod
-    def from_steps(cls, end: RVEResult, steps: list, info: list, controls: dict) -> "RVEPathResult":
+    def from_steps(cls, end: RVEResult, steps: list, info: list, controls: dict, contacts=None) -> "RVEPathResult":
+        """Join the paths' ``steps`` (and their ``contacts`` tables, step rows counted
+        within each path) into one record."""
         idx = np.concatenate([np.full(s["dt"].size, i, dtype=int) for i, s in enumerate(steps)])
         cat = {k: np.concatenate([s[k] for s in steps]) for k in STEP_ARRAYS}
-        return cls(end, idx, cat, info, controls)
+        offset = np.cumsum([0] + [s["dt"].size for s in steps])
+        tab = [np.asarray(c, dtype=float).reshape(-1, 4) + [offset[i], 0, 0, 0]
+               for i, c in enumerate(contacts or [])]
+        return cls(end, idx, cat, info, controls, np.concatenate(tab) if tab else np.zeros((0, 4)))
 
     def of_rate(self, i: int) -> dict:
         """The steps of rate ``i`` (index into ``end.gamma_dot``)."""
@@ -70,7 +83,9 @@ class RVEPathResult:
         arrays = {f"end/{k}": getattr(e, k) for k in e.ARRAYS}
         arrays.update({f"steps/{k}": v for k, v in self.steps.items()})
         arrays["rate_index"] = self.rate_index
+        arrays["contacts"] = np.asarray(self.contacts, dtype=float).reshape(-1, 4)
         units = {f"end/{k}": u for k, u in e.UNITS.items()}
+        units["contacts"] = "1, 1, 1, uN/um"
         units.update({f"steps/{k}": u for k, u in STEP_ARRAYS.items()})
         units["rate_index"] = "1"
         meta = {k: getattr(e, k) for k in e.META}
@@ -87,7 +102,8 @@ class RVEPathResult:
             micro.errors.DataError: not a path record, changed after it was written, or
                 implausible values.
         """
-        names = [f"end/{k}" for k in RVEResult.ARRAYS] + [f"steps/{k}" for k in STEP_ARRAYS] + ["rate_index"]
+        names = [f"end/{k}" for k in RVEResult.ARRAYS] + [f"steps/{k}" for k in STEP_ARRAYS] + ["rate_index",
+                                                                                                "contacts"]
         try:
             d = read_h5_record(path, "cfpeek.rve_path", arrays=names, meta=RVEResult.META + ("info", "controls"),
                                attrs=("analysis", "dP_req"), require_digest=require_digest)
@@ -96,7 +112,7 @@ class RVEPathResult:
         end = RVEResult(**{k: d[f"end/{k}"] for k in RVEResult.ARRAYS}, **{k: d[k] for k in RVEResult.META},
                         analysis=str(d["analysis"]), dP_req=float(d["dP_req"]))
         res = cls(end, np.asarray(d["rate_index"]), {k: d[f"steps/{k}"] for k in STEP_ARRAYS}, d["info"],
-                  d["controls"])
+                  d["controls"], np.asarray(d["contacts"], dtype=float).reshape(-1, 4))
         problem = res.problem()
         if problem is not None:
             raise DataError(path, problem)
@@ -145,6 +161,11 @@ class RVEPathResult:
         fm = s["f_move"]
         if np.any((fm < 0) | (fm > 1)):
             return "steps/f_move is outside [0, 1]"
+        c = np.asarray(self.contacts, dtype=float)
+        if c.ndim != 2 or c.shape[1] != 4 or not np.all(np.isfinite(c)):
+            return f"contacts has shape {c.shape} or is not finite; expected (n, 4)"
+        if c.size and (c[:, 0].min() < 0 or c[:, 0].max() >= n or c[:, 3].min() < 0):
+            return "contacts names a step row that does not exist or a negative contact force"
         clearance = float(self.end.setup["cell"]["clearance_um"])
         if np.any(s["min_gap"] < clearance * (1 - 1e-6)) or not math.isfinite(clearance):
             return "steps/min_gap falls below the clearance"

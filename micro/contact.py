@@ -1,0 +1,303 @@
+"""Fibre–fibre contact at the clearance d_cl together with the friction springs: one
+complementarity problem per step, solved exactly (issue 15 item 2; paper sec. 2.3: pairs
+within d_cl are in contact, not lubricated).
+
+The problem (forces in µN per µm of fibre, velocities in µm/s): the free unknowns' velocities
+U minimise
+
+    ½ UᵀRU + bᵀU + Σ_i ψ_i(U_i − a_i)   subject to   N U ≥ h,
+
+with R the melt's resistance (symmetric positive definite, µN per µm per µm/s), b the force
+offset of the prescribed motions, ψ_i the spring of unknown i about its anchor velocity a_i
+(rigid-plastic: F_s,i |·|; elastic-plastic, one implicit step of stiffness κ_i:
+max_{|z| ≤ F_s} z u − (z − z⁰)²/(2κ); none where F_s,i = 0), and one row n_jᵀ(U_q − U_p) ≥ h_j
+per contact pair j (dimensionless rows, h in µm/s: the gap after the step stays ≥ d_cl). The
+contact force λ_j ≥ 0 (µN per µm) pushes the pair apart along n_j.
+
+**Exact solution.** Its Fenchel dual is a bounded convex quadratic programme in the springs'
+balance forces z ∈ [−F_s, F_s] and the contact forces λ ≥ 0,
+
+    min ½ (b + z − Nᵀλ)ᵀ R⁻¹ (b + z − Nᵀλ) + Σ_elastic (z_i − z⁰_i)²/(2κ_i) − hᵀλ,
+
+with U = −R⁻¹(b + z − Nᵀλ). Without contacts (and without the linear term −hᵀλ) it is the
+box-constrained least-squares problem of :func:`micro.friction.solve_threshold_springs`;
+with them its Hessian is only semi-definite where a contact acts on rigid-plastic unknowns,
+so :func:`bounded_qp` solves it by a finite active-set method: on each working set the
+free variables' equality-constrained minimiser (or, on a flat direction, the descent ray
+to the next bound) is solved directly, the step is cut at the first bound met, and a bound
+is released while its multiplier has the wrong sign. Each iterate is the solution of a
+linear system, so the answer is exact to round-off, not a penalty or a regularised limit.
+The primal velocities are then re-solved on the identified state (stuck unknowns at rest,
+sliding ones at ±F_s, elastic ones with κ in the matrix, touching pairs at their gap) and
+:func:`kkt_residuals` measures stationarity, primal and dual feasibility, complementarity
+and the springs' laws. Frictionless contact only (the tangential motion of a touching
+pair is free); Coulomb friction at contacts is not built.
+
+Units: µm/s, µN per µm, µN per µm per µm/s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError, RunError
+
+__all__ = ["ContactSolution", "InfeasibleContactError", "bounded_qp", "solve_springs_in_contact", "kkt_residuals"]
+
+
+class InfeasibleContactError(RunError):
+    """The contact constraints admit no velocities: the pairs cannot all be held at d_cl
+    (e.g. a free fibre squeezed between prescribed ones)."""
+
+
+@dataclass(frozen=True)
+class ContactSolution:
+    """The exact state of the springs and the contacts.
+
+    Attributes:
+        U: velocities of the free unknowns (µm/s).
+        spring_force: the force each spring exerts on its unknown (µN per µm), −z.
+        sliding: True where the spring force has reached ±F_s.
+        contact_force: λ per pair (µN per µm, ≥ 0), pushing the pair apart.
+        touching: True where the pair's constraint holds with equality (its gap after the
+            step is d_cl).
+        iterations: active-set iterations of :func:`bounded_qp`.
+        status: how it ended.
+    """
+
+    U: np.ndarray
+    spring_force: np.ndarray
+    sliding: np.ndarray
+    contact_force: np.ndarray
+    touching: np.ndarray
+    iterations: int
+    status: str
+
+
+def bounded_qp(Q, q, lower, upper, *, max_iter: int | None = None):
+    """Minimise ½ yᵀQy + qᵀy over lower ≤ y ≤ upper (Q symmetric positive semi-definite;
+    bounds may be ±inf, lower = upper fixes a variable) by a primal active-set method.
+
+    Returns (y, iterations). On a flat direction of Q whose slope is not zero the step is
+    the descent ray to the first bound met; none met means the minimum is −∞.
+
+    Raises:
+        InfeasibleContactError: the objective is unbounded below on the box (in the contact
+            dual: the primal constraints are infeasible).
+        RunError: no convergence in ``max_iter`` iterations (cycling).
+    """
+    Q = 0.5 * (np.asarray(Q, dtype=float) + np.asarray(Q, dtype=float).T)
+    q = np.asarray(q, dtype=float)
+    lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    n = q.size
+    d = np.sqrt(np.maximum(np.diag(Q), 0.0))  # Jacobi scaling: y = s ỹ
+    s = np.where(d > 0, 1.0 / np.where(d > 0, d, 1.0), 1.0)
+    Qs, qs, ls, us = Q * np.outer(s, s), q * s, lo / s, hi / s
+    fixed = ls >= us
+    y = np.clip(np.zeros(n), ls, us)
+    at_lo, at_hi = (y <= ls) & ~fixed, (y >= us) & ~fixed
+    scale_q = max(float(np.abs(qs).max(initial=0.0)), 1e-300)
+    ev_max = max(float(np.abs(np.diag(Qs)).max(initial=0.0)), 1e-300)
+    tol_ev = 1e-12 * ev_max * max(n, 1)
+    at_min = False
+    max_iter = 20 * (n + 5) if max_iter is None else max_iter
+    for it in range(1, max_iter + 1):
+        g = Qs @ y + qs
+        free = ~(fixed | at_lo | at_hi)
+        if not at_min:
+            p = np.zeros(n)
+            ray = False
+            f = np.nonzero(free)[0]
+            if f.size:
+                mu, V = np.linalg.eigh(Qs[np.ix_(f, f)])
+                pos = mu > tol_ev
+                gf = g[f]
+                gn = V[:, ~pos].T @ gf
+                if gn.size and np.abs(gn).max() > 1e-12 * max(scale_q, float(np.abs(gf).max())):
+                    p[f] = -V[:, ~pos] @ gn  # flat direction, descending: go to a bound
+                    ray = True
+                else:
+                    p[f] = -V[:, pos] @ ((V[:, pos].T @ gf) / mu[pos])
+            alpha, block, side = (np.inf if ray else 1.0), -1, 0
+            for i in np.nonzero(free & (p != 0))[0]:
+                a = (ls[i] - y[i]) / p[i] if p[i] < 0 else (us[i] - y[i]) / p[i]
+                if a < alpha:
+                    alpha, block, side = max(a, 0.0), i, (-1 if p[i] < 0 else 1)
+            if not np.isfinite(alpha):
+                raise InfeasibleContactError("the contact problem has no solution: the constraints cannot all hold "
+                                             "(the dual is unbounded)")
+            y = y + alpha * p
+            if block >= 0:
+                y[block] = ls[block] if side < 0 else us[block]
+                (at_lo if side < 0 else at_hi)[block] = True
+                continue
+            at_min = True
+            continue
+        # at the minimiser on the working set: a bound whose multiplier has the wrong sign goes
+        viol = np.where(at_lo, -g, 0.0) + np.where(at_hi, g, 0.0)
+        tol = 1e-13 * max(scale_q, float(np.abs(Qs @ y).max(initial=0.0)))
+        k = int(np.argmax(viol)) if n else 0
+        if n == 0 or viol[k] <= tol:
+            return y * s, it
+        at_lo[k] = at_hi[k] = False
+        at_min = False
+    raise RunError(f"the bounded QP did not converge in {max_iter} active-set iterations")
+
+
+def _vector(name, v, n):
+    a = np.asarray(v, dtype=float)
+    try:
+        a = np.broadcast_to(a, (n,)).copy()
+    except ValueError:
+        raise InputError(f"{name} has shape {a.shape}, expected ({n},) or a scalar") from None
+    return a
+
+
+def _inputs(R, b, F_s, N, h, stiffness, previous, anchor):
+    R = np.asarray(R, dtype=float)
+    b = np.asarray(b, dtype=float).ravel()
+    n = b.size
+    if R.shape != (n, n):
+        raise InputError(f"R has shape {R.shape}, b has {n} entries")
+    N = np.asarray(N, dtype=float)
+    if N.size == 0:
+        N = N.reshape(0, n)
+    h = np.asarray(h, dtype=float).ravel()
+    if N.ndim != 2 or N.shape[1] != n or N.shape[0] != h.size:
+        raise InputError(f"the contact rows N have shape {N.shape} and h has {h.size} entries; expected "
+                         f"({h.size}, {n})")
+    Fs = _vector("F_s", F_s, n)
+    if np.any(~np.isfinite(Fs)) or np.any(Fs < 0):
+        raise InputError("spring thresholds F_s must be finite and ≥ 0 (µN per µm)")
+    for name, a in (("R", R), ("b", b), ("N", N), ("h", h)):
+        if not np.all(np.isfinite(a)):
+            raise InputError(f"{name} must be finite")
+    kappa = np.full(n, np.inf) if stiffness is None else _vector("stiffness", stiffness, n)
+    if np.any(np.isnan(kappa)) or np.any(kappa <= 0):
+        raise InputError("spring stiffnesses must be positive (inf for a rigid-plastic spring)")
+    z0 = np.zeros(n) if previous is None else _vector("previous", previous, n)
+    if np.any(~np.isfinite(z0)) or np.any(np.abs(z0) > Fs * (1 + 1e-9) + 1e-300):
+        raise InputError("previous spring forces must be finite and within ±F_s")
+    a = np.zeros(n) if anchor is None else _vector("anchor", anchor, n)
+    if not np.all(np.isfinite(a)):
+        raise InputError("spring anchors must be finite")
+    if n and not np.allclose(R, R.T, rtol=1e-8, atol=1e-12 * np.abs(R).max()):
+        raise InputError("the resistance matrix R is not symmetric")
+    return 0.5 * (R + R.T), b, Fs, N, h, kappa, np.clip(z0, -Fs, Fs), a
+
+
+def solve_springs_in_contact(R, b, F_s, N, h, *, stiffness=None, previous=None, anchor=None,
+                             rtol: float = 1e-10) -> ContactSolution:
+    """The exact velocities of free unknowns held by threshold springs and kept apart by
+    contact constraints N U ≥ h (see the module docstring).
+
+    Args:
+        R: (n, n) resistance, symmetric positive definite (µN per µm per µm/s).
+        b: (n,) force offset (µN per µm).
+        F_s: spring threshold per unknown (scalar or (n,), ≥ 0, µN per µm; 0: no spring).
+        N: (m, n) contact rows (dimensionless: ±the pair's unit normal on its fibres'
+            columns); m may be 0.
+        h: (m,) right-hand sides (µm/s).
+        stiffness: κ per unknown (µN per µm per µm/s; inf: rigid-plastic), or None.
+        previous: the elastic springs' balance forces z⁰ from the previous step (µN per µm).
+        anchor: a, the velocity the springs resist motion relative to (µm/s), or None.
+        rtol: relative tolerance that classifies a spring as sliding and a pair as touching.
+
+    Raises:
+        micro.errors.InputError: R not symmetric positive definite, negative thresholds,
+            shapes that do not match, non-finite input.
+        InfeasibleContactError: the constraints cannot all hold.
+    """
+    from scipy.linalg import cho_factor, cho_solve
+
+    R, b, Fs, N, h, kappa, z0, a = _inputs(R, b, F_s, N, h, stiffness, previous, anchor)
+    n, m = b.size, h.size
+    if n == 0:
+        if np.any(h > 0):
+            raise InfeasibleContactError("a contact constraint with no free unknown cannot hold")
+        return ContactSolution(np.zeros(0), np.zeros(0), np.zeros(0, bool), np.zeros(m), h >= 0, 0, "no unknowns")
+    try:
+        cf = cho_factor(R, lower=True)
+    except np.linalg.LinAlgError:
+        raise InputError("the resistance matrix R is not positive definite") from None
+    b_a, h_a = b + R @ a, h - N @ a  # in V = U − a the springs are anchored at 0
+    elastic = np.isfinite(kappa) & (Fs > 0)
+    Bt = np.vstack([np.eye(n), -N])  # B = [I, −Nᵀ]: w = b + B (z, λ)
+    RiB = cho_solve(cf, Bt.T)
+    Q = Bt @ RiB
+    q = Bt @ cho_solve(cf, b_a)
+    ie = np.nonzero(elastic)[0]
+    Q[ie, ie] += 1.0 / kappa[ie]
+    q[ie] -= z0[ie] / kappa[ie]
+    q[n:] -= h_a
+    lo = np.concatenate([-Fs, np.zeros(m)])
+    hi = np.concatenate([Fs, np.full(m, np.inf)])
+    y, iters = bounded_qp(Q, q, lo, hi)
+    z, lam = np.clip(y[:n], -Fs, Fs), np.maximum(y[n:], 0.0)
+    V = -cho_solve(cf, b_a + z - N.T @ lam)
+    # the state, and the primal re-solve on it
+    fscale = max(float(np.abs(b_a).max()), float(Fs.max()), float(np.abs(N.T @ lam).max(initial=0.0)), 1e-300)
+    sliding = (Fs > 0) & (np.abs(np.abs(z) - Fs) <= rtol * fscale)
+    stuck = (Fs > 0) & ~sliding & ~elastic
+    vscale = max(float(np.abs(V).max()), float(np.abs(h_a).max(initial=0.0)), 1e-300)
+    slack = N @ V - h_a
+    act = (lam > 0) | (np.abs(slack) <= rtol * vscale * np.maximum(np.abs(N).sum(axis=1), 1.0))
+    mv = np.nonzero(~stuck)[0]
+    A = np.nonzero(act)[0]
+    NA = N[np.ix_(A, mv)]
+    if mv.size and (A.size == 0 or np.linalg.matrix_rank(NA) == A.size):
+        K = R[np.ix_(mv, mv)].copy()
+        rhs = -b_a[mv].copy()
+        el = elastic[mv] & ~sliding[mv]
+        ie = np.nonzero(el)[0]
+        K[ie, ie] += kappa[mv][ie]
+        rhs -= np.where(el, z0[mv], z[mv])
+        Kkt = np.block([[K, -NA.T], [NA, np.zeros((A.size, A.size))]])
+        sol = np.linalg.solve(Kkt, np.concatenate([rhs, h_a[A]]))
+        V = np.zeros(n)
+        V[mv] = sol[:mv.size]
+        lam = np.zeros(m)
+        lam[A] = np.maximum(sol[mv.size:], 0.0)
+        e = elastic & ~sliding
+        z[e] = z0[e] + kappa[e] * V[e]
+        z[stuck] = -(R @ V + b_a - N.T @ lam)[stuck]  # the stuck springs carry what is left
+        status = "active set exact, primal re-solved"
+    else:
+        V[stuck] = 0.0
+        status = "active set exact (dependent touching pairs: dual values kept)"
+    slack = N @ V - h_a
+    touching = np.abs(slack) <= rtol * vscale * np.maximum(np.abs(N).sum(axis=1), 1.0)
+    return ContactSolution(V + a, -z, sliding, lam, touching | (lam > 0), iters, status)
+
+
+def kkt_residuals(R, b, F_s, N, h, sol: ContactSolution, *, stiffness=None, previous=None, anchor=None) -> dict:
+    """The optimality conditions of :func:`solve_springs_in_contact` at ``sol``, each as a
+    relative residual (0 when exact): 'stationarity' (|RU + b + z − Nᵀλ| over the force
+    scale), 'primal' (constraint violation over the velocity scale), 'dual' (negative
+    contact forces), 'complementarity' (|λ_j (N U − h)_j|), 'box' (|z| beyond F_s),
+    'stuck' (a rigid-plastic spring below F_s that moves), 'direction' (a sliding
+    rigid-plastic spring not opposing the motion), 'elastic' (z ≠ clip(z⁰ + κ(U − a)))."""
+    R, b, Fs, N, h, kappa, z0, a = _inputs(R, b, F_s, N, h, stiffness, previous, anchor)
+    U, z, lam = np.asarray(sol.U, float), -np.asarray(sol.spring_force, float), np.asarray(sol.contact_force, float)
+    V = U - a
+    fscale = max(float(np.abs(b).max(initial=0.0)), float(Fs.max(initial=0.0)),
+                 float(np.abs(R @ U).max(initial=0.0)), float(np.abs(N.T @ lam).max(initial=0.0)), 1e-300)
+    vscale = max(float(np.abs(U).max(initial=0.0)), float(np.abs(h).max(initial=0.0)), 1e-300)
+    slack = N @ U - h
+    rigid = ~np.isfinite(kappa) & (Fs > 0)
+    elastic = np.isfinite(kappa) & (Fs > 0)
+    below = np.abs(z) < Fs * (1 - 1e-8)
+    zel = np.clip(z0 + np.where(elastic, kappa, 0.0) * V, -Fs, Fs)
+    return {
+        "stationarity": float(np.abs(R @ U + b + z - N.T @ lam).max(initial=0.0)) / fscale,
+        "primal": float(np.maximum(-slack, 0.0).max(initial=0.0)) / vscale,
+        "dual": float(np.maximum(-lam, 0.0).max(initial=0.0)) / fscale,
+        "complementarity": float(np.abs(lam * slack).max(initial=0.0)) / (fscale * vscale),
+        "box": float(np.maximum(np.abs(z) - Fs, 0.0).max(initial=0.0)) / fscale,
+        "stuck": float(np.abs(V[rigid & below]).max(initial=0.0)) / vscale,
+        "direction": float(np.maximum(-(z * V)[rigid], 0.0).max(initial=0.0)) / (fscale * vscale),
+        "elastic": float(np.abs((z - zel)[elastic]).max(initial=0.0)) / fscale,
+        "free": float(np.abs(z[Fs == 0]).max(initial=0.0)) / fscale,
+    }

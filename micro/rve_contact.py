@@ -1,0 +1,180 @@
+"""The RVE's contact pairs along the strain path (:mod:`micro.rve_path`, issue 15 item 2):
+which surfaces are held at the clearance d_cl in a step, the constraint rows they give the
+step's complementarity problem (:mod:`micro.contact`), and the contact forces on the fibres.
+
+* **Pairs.** Every fibre pair (the nearest periodic image in x) and every free fibre with
+  the South (y = 0) and the North (y = L_y) side. A pair's normal ν points from its first
+  member to its second (for a side: +y for the South, −y for the North, on the fibre).
+* **The constraint.** The step moves fibre k by Δ_k = α V_k + β_k (the AB2 step:
+  α = Δt(1 + ω/2), β_k = −Δt(ω/2) V_k^{n−1}; the Euler first step α = Δt, β = 0). A pair's
+  surface gap after the step is |d + Δ_q − Δ_p| − r_p − r_q ≥ g + ν·(Δ_q − Δ_p) (the norm is
+  convex), so the linear row ν·(V_q − V_p) ≥ (d_cl − g − ν·(β_q − β_p))/α − ν·(prescribed
+  part) keeps the *true* gap after the step at d_cl or more, not only to first order. The
+  free fibres' velocities are the unknowns; a fixed (South row) or driven (North row)
+  fibre's velocity is prescribed and goes to the right-hand side.
+* **Activation.** A pair enters the step's problem when its gap at the step's start, or
+  its predicted gap after the step, is below d_cl (1 + ``margin``) (``margin`` = 0.5 by
+  default: pairs within 1.5 d_cl), and when it touched in the previous step. A pair that
+  enters but does not bind changes nothing (its λ = 0). After a solve, any other pair
+  predicted below the threshold enters and the step is solved again, until none does.
+* **What cannot be held.** A pair whose two members both have prescribed velocities (two
+  South fibres, two North fibres, a South and a North one) has no unknown in its row:
+  if that gap would close below d_cl, :class:`ContactUnpreventableError` is raised; so it
+  is when the constraints together admit no motion
+  (:class:`~micro.contact.InfeasibleContactError`).
+
+Units: µm, µm/s, s, µN per µm of fibre.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import RunError
+
+__all__ = ["gaps", "pair_name", "normals", "ContactUnpreventableError", "ContactStep", "contact_forces"]
+
+
+class ContactUnpreventableError(RunError):
+    """A gap would close below d_cl and the contact constraint cannot prevent it."""
+
+
+def gaps(X, r, Lx, Ly, side_fibres):
+    """Surface gaps (µm) of every fibre pair (the nearest periodic image in x), then of
+    every fibre in ``side_fibres`` to the South and to the North side: (gaps, labels) with
+    labels (i, j) for a pair and (k, -1) South, (k, -2) North."""
+    i, j = np.triu_indices(X.shape[0], 1)
+    dx = X[j, 0] - X[i, 0]
+    dx -= Lx * np.round(dx / Lx)
+    g = np.hypot(dx, X[j, 1] - X[i, 1]) - r[i] - r[j]
+    s = np.asarray(side_fibres, dtype=int)
+    gs = np.concatenate([X[s, 1] - r[s], Ly - X[s, 1] - r[s]])
+    lab = np.concatenate([np.column_stack([i, j]), np.column_stack([np.tile(s, 2), np.repeat([-1, -2], s.size)])])
+    return np.concatenate([g, gs]), lab
+
+
+def pair_name(lab) -> str:
+    i, j = int(lab[0]), int(lab[1])
+    return f"fibres {i} and {j}" if j >= 0 else f"fibre {i} and the {'South' if j == -1 else 'North'} side"
+
+
+def normals(X, lab, Lx) -> np.ndarray:
+    """Unit normals (n, 2) of the pairs ``lab`` at positions ``X`` (µm): from the first
+    fibre to the second (nearest image in x); +y on a fibre for the South side, −y for
+    the North."""
+    lab = np.asarray(lab, dtype=int).reshape(-1, 2)
+    nu = np.zeros((lab.shape[0], 2))
+    pair = lab[:, 1] >= 0
+    i, j = lab[pair, 0], lab[pair, 1]
+    d = X[j] - X[i]
+    d[:, 0] -= Lx * np.round(d[:, 0] / Lx)
+    nu[pair] = d / np.hypot(d[:, 0], d[:, 1])[:, None]
+    nu[lab[:, 1] == -1, 1] = 1.0
+    nu[lab[:, 1] == -2, 1] = -1.0
+    return nu
+
+
+def contact_forces(lab, nu, lam, n_fibres) -> np.ndarray:
+    """The contact forces on every fibre (n_fibres, 2), µN per µm: λ ν on the second
+    member of each pair, −λ ν on the first (a side's reaction is the side's)."""
+    f = np.zeros((n_fibres, 2))
+    for (p, q), v, l in zip(np.asarray(lab, dtype=int).reshape(-1, 2), np.asarray(nu).reshape(-1, 2), lam):
+        if q >= 0:
+            f[q] += l * v
+            f[p] -= l * v
+        else:
+            f[p] += l * v
+    return f
+
+
+class ContactStep:
+    """The contact constraints of one step on the path.
+
+    Args:
+        cols: the path's basis columns (driver first, then (k, d) of every free unknown).
+        radii: fibre radii (µm). Lx, Ly: the cell (µm). side_fibres: the free fibres.
+        clearance: d_cl (µm, > 0). margin: the activation margin, a fraction of d_cl.
+    """
+
+    def __init__(self, cols, radii, Lx, Ly, side_fibres, clearance: float, margin: float):
+        self.col_of = {c: j for j, c in enumerate(cols[1:])}
+        self.nu_free = len(cols) - 1
+        self.radii, self.Lx, self.Ly, self.side = np.asarray(radii, float), float(Lx), float(Ly), list(side_fibres)
+        self.d_cl, self.margin = float(clearance), float(margin)
+
+    def threshold(self) -> float:
+        """The activation gap d_cl (1 + margin), µm."""
+        return self.d_cl * (1.0 + self.margin)
+
+    def rows(self, X, g, lab, alpha, beta, V_pres):
+        """Constraint rows for the pairs ``lab`` (gaps ``g`` at positions ``X``, µm):
+        (N (m, n_free), h (m,) µm/s, normals (m, 2), prescribed (m,) bool: rows with no
+        free unknown)."""
+        nu = normals(X, lab, self.Lx)
+        m = len(g)
+        N = np.zeros((m, self.nu_free))
+        rhs = self.d_cl - np.asarray(g, float)
+        for r, ((p, q), v) in enumerate(zip(np.asarray(lab, int).reshape(-1, 2), nu)):
+            members = ((q, 1.0), (p, -1.0)) if q >= 0 else ((p, 1.0),)
+            for k, sgn in members:
+                rhs[r] -= sgn * float(v @ beta[k])
+                for d in (0, 1):
+                    j = self.col_of.get((k, d))
+                    if j is not None:
+                        N[r, j] += sgn * v[d]
+            rhs[r] /= alpha
+            for k, sgn in members:
+                rhs[r] -= sgn * float(v @ V_pres[k])
+        return N, rhs, nu, ~np.any(N != 0, axis=1)
+
+    def solve(self, setup, M, e, c0, kappa, z_prev, X, alpha, beta, velocities, carried=()):
+        """The step's springs and contacts: starts from the pairs below the threshold and
+        those in ``carried`` (pair indices into :func:`gaps`), adds any pair predicted
+        below the threshold after the step and solves again until none is.
+
+        Args:
+            setup, M, e, c0: as :func:`~micro.rve_balance.free_velocities_in_contact`
+                (c0 the driver's velocity, µm/s).
+            kappa, z_prev: the springs' step stiffness and previous balance forces.
+            X: positions at the step's start (µm). alpha (s), beta ((n_f, 2) µm): the step
+                Δ = α V + β. velocities: column velocities → fibre velocities (n_f, 2).
+
+        Returns a dict: U, spring, sliding (as free_velocities), idx (the pairs in the
+        problem), lam (their contact forces, µN per µm), touching, nu, held (bool over
+        every pair: in the problem and predicted within the threshold after the step).
+
+        Raises:
+            ContactUnpreventableError: a pair of prescribed fibres would close below d_cl.
+            micro.contact.InfeasibleContactError: the constraints admit no motion.
+        """
+        from .rve_balance import free_velocities_in_contact
+
+        g0, lab = gaps(X, self.radii, self.Lx, self.Ly, self.side)
+        thr = self.threshold()
+        S = set(np.nonzero(g0 < thr)[0].tolist()) | set(int(i) for i in carried)
+        V_pres = velocities(np.concatenate([[c0], np.zeros(self.nu_free)]))
+        for _ in range(lab.shape[0] + 1):
+            idx = np.array(sorted(S), dtype=int)
+            N, h, nu, presc = self.rows(X, g0[idx], lab[idx], alpha, beta, V_pres)
+            bad = presc & (h > 1e-9 * max(self.d_cl / alpha, 1e-300))
+            if bad.any():
+                k = idx[np.argmax(bad)]
+                raise ContactUnpreventableError(
+                    f"{pair_name(lab[k])} would close below d_cl = {self.d_cl:g} µm, and the motions of both are "
+                    "prescribed: no contact force can hold them apart")
+            keep = ~presc
+            U, s, sliding, sol = free_velocities_in_contact(setup, M, e, e * c0, N[keep], h[keep], kappa, z_prev)
+            V = velocities(np.concatenate([[c0], U]))
+            g_pred, _ = gaps(X + alpha * V + beta, self.radii, self.Lx, self.Ly, self.side)
+            new = set(np.nonzero(g_pred < thr)[0].tolist()) - S
+            if not new:
+                break
+            S |= new
+        lam = np.zeros(idx.size)
+        lam[keep] = sol.contact_force
+        touching = np.zeros(idx.size, dtype=bool)
+        touching[keep] = sol.touching
+        held = np.zeros(lab.shape[0], dtype=bool)
+        held[idx] = g_pred[idx] < thr
+        return dict(U=U, spring=s, sliding=sliding, idx=idx, lab=lab[idx], lam=lam, touching=touching, nu=nu,
+                    held=held)
