@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .checks import positive
 from .errors import RunError
 
 __all__ = ["gaps", "pair_name", "normals", "ContactUnpreventableError", "ContactStep", "contact_forces"]
@@ -100,7 +101,8 @@ class ContactStep:
         self.col_of = {c: j for j, c in enumerate(cols[1:])}
         self.nu_free = len(cols) - 1
         self.radii, self.Lx, self.Ly, self.side = np.asarray(radii, float), float(Lx), float(Ly), list(side_fibres)
-        self.d_cl, self.margin = float(clearance), float(margin)
+        self.d_cl = positive("the clearance d_cl", clearance, "µm")
+        self.margin = positive("the contact activation margin", margin)
 
     def threshold(self) -> float:
         """The activation gap d_cl (1 + margin), µm."""
