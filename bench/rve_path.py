@@ -2,11 +2,14 @@
 rates, coarse mesh, 0 → 5 % (micro.rve_path), beside the fixed-packing quasi-steady and
 transient (elastic springs) analyses on the same mesh.
 
-    .venv/bin/python bench/rve_path.py [--rates 0.01 1] [--seed 0] [--mesh coarse]
+    .venv/bin/python bench/rve_path.py [--rates 0.01 1] [--seed 0] [--mesh coarse] [--no-contact]
     .venv/bin/mpiexec -n 2 .venv/bin/python bench/rve_path.py     # the rates split over the ranks
 
-Prints per rate the steps, remeshes, wall time and the cost of a step over one assembly +
-LU of that step's mesh; then the table numbers at 5 % (γ̇3 where f_move reaches 0.955,
+Fibre contact at the clearance is on (``RVEPath(contact=True)``); ``--no-contact`` runs
+the path without it, where a rate whose gaps would close below d_cl is recorded and
+skipped. Prints per rate the steps, remeshes, wall time, the pairs in contact (from which
+strain, their force at 5 %) and the cost of a step over one assembly + LU of that step's
+mesh; then the table numbers at 5 % (γ̇3 where f_move reaches 0.955,
 τ_y,max, the melt's share 1 − R_f there, f_move at 0.01, 0.5 and 4 1/s, the last movers)
 for the path and the two fixed-packing analyses. Wall times are of the work after the
 imports (DOLFINx's forms compiled on first use are included in the first rate of each
@@ -32,6 +35,7 @@ p.add_argument("--rates", type=float, nargs="+", default=list(PAPER_RATES))
 p.add_argument("--seed", type=int, default=0)
 p.add_argument("--mesh", default="coarse")
 p.add_argument("--steps", type=int, default=20, help="time steps of the fixed-packing transient")
+p.add_argument("--no-contact", action="store_true", help="the path without fibre contact (ClearanceError)")
 args = p.parse_args()
 world = MPI.COMM_WORLD
 say = print if world.rank == 0 else (lambda *a, **k: None)
@@ -56,9 +60,9 @@ def summary(res) -> dict:
 mine = rates[world.rank::world.size]
 t0 = time.perf_counter()
 setup = RVESetup(seed=args.seed)
-model = RVEPath(setup, law="maxwell", mesh=args.mesh, comm=MPI.COMM_SELF)
+model = RVEPath(setup, law="maxwell", mesh=args.mesh, contact=not args.no_contact, comm=MPI.COMM_SELF)
 done, failed = [], []
-for rate in mine:  # a rate whose gaps would close below d_cl needs contact (not built): recorded, skipped
+for rate in mine:  # a rate whose gaps would close below d_cl and that contact did not hold: recorded, skipped
     try:
         done.append(model.run([rate], show_progress=False))
     except ClearanceError as e:
@@ -68,7 +72,8 @@ res = None
 for r in done:
     res = r if res is None else RVEPathResult(merge_rates(res.end, r.end), np.concatenate(
         [res.rate_index, r.rate_index + res.end.gamma_dot.size]), {k: np.concatenate([res.steps[k], r.steps[k]])
-                                                                   for k in res.steps}, res.info + r.info, res.controls)
+                                                                   for k in res.steps}, res.info + r.info, res.controls,
+                                                  np.concatenate([res.contacts, r.contacts + [res.rate_index.size, 0, 0, 0]]))
 failed = sum(world.allgather(failed), [])
 wall_mine = time.perf_counter() - t0
 parts = world.gather(res, root=0)
@@ -91,7 +96,9 @@ if world.rank == 0:
     tot_wall = sum(float(r.steps["wall_s"].sum()) for r in parts)
     for d in per_rate:
         say(f"{d['rate']:8.3g} 1/s: {d['steps']:3d} steps, {d['remeshes']} remeshes, {d['floor_steps']} at the floor, "
-            f"{d['wall_s']:.1f} s")
+            f"{d['wall_s']:.1f} s" + "".join(f"; fibres {c['pair'][0]} and {c['pair'][1]} in contact from γ = "
+                                             f"{c['from_gamma']:.4g}, λ = {c['force_end']:.3g} µN/µm at 5 %"
+                                             for c in d["contacts"])))
     for f in failed:
         say(f"{f['rate_1_per_s']:8.3g} 1/s: not run to 5 %: {f['error']}")
     say(f"step cost / (assembly + LU): median {np.median(ratios):.2f}, max {ratios.max():.2f} (steps without a "
@@ -109,7 +116,8 @@ if world.rank == 0:
     figures = {"wall_s": wall_path, "wall_per_rank_s": walls, "wall_fixed_packing_s": wall_fixed,
                "peak_rss_mb": peak_rss_mb(), "ranks": world.size, "seed": args.seed, "mesh": args.mesh,
                "dofs": end.mesh.get("dofs"), "rates": rates.tolist(), "per_rate": per_rate,
-               "rates_needing_contact": failed, "steps_total": tot_steps,
+               "contact": not args.no_contact, "rates_not_run": failed, "steps_total": tot_steps,
+               "pairs_in_contact": [dict(rate_1_per_s=d["rate"], **c) for d in per_rate for c in d["contacts"]],
                "step_cost_over_assembly_lu": {"median": float(np.median(ratios)), "max": float(ratios.max()),
                                               "all_steps_with_remeshes": tot_wall / tot_fact},
                "targets": {"wall_s": 180.0, "step_cost_over_assembly_lu": 2.0},

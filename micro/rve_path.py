@@ -32,8 +32,19 @@ What a step does (:meth:`RVEPath.path`):
   nothing is transferred to the new mesh; the springs' forces and the fibres' positions
   and velocities are the fibres' own and carry over.
 
-A gap that would fall below the clearance d_cl raises :class:`ClearanceError`: fibre
-contact (issue 15 item 2) is not built yet. The melt is quasi-steady (the Maxwell law
+* fibre contact at the clearance (``contact=True``; issue 15 item 2): the pairs within
+  d_cl (1 + ``contact_margin``) enter the step's stick/slip problem as constraints that
+  keep their gap after the step at d_cl or more (:mod:`micro.rve_contact`), solved with
+  the springs exactly (:mod:`micro.contact`); such a pair no longer cuts the step. The
+  contact forces enter every free fibre's force balance, and their x-force on the North
+  row the platen's force (τ_RVE; ``tau_contact`` its share). The pairs in contact are
+  recorded per step (:attr:`~micro.rve_path_result.RVEPathResult.contacts`) and per rate
+  (from which strain, their force at the end).
+
+Without contact (``contact=False``, the default, as before) a gap that would fall below
+the clearance d_cl raises :class:`ClearanceError`; with it only a gap the constraints
+cannot hold does (a pair of fibres whose motions are both prescribed, or constraints that
+admit no motion together). The melt is quasi-steady (the Maxwell law
 relaxed, η₀, or a Newtonian law); a shear-thinning law is refused as the fixed-packing RVE
 refuses it. The values at the end of the path (γ = ``setup.strain``) are those of the last
 step's solve, made on the packing at that step's start (within ``gap_fraction`` of the
@@ -229,11 +240,14 @@ class RVEPath:
         :data:`~micro.rve_path_result.STEP_ARRAYS`), 'end' (the last step's measurement:
         tau, tau_fric, f_move, U, D, spring, ... as :func:`~micro.rve_balance.measure`,
         with 'pressure_stats'), 'state' (positions X, balance forces z, moved: a
-        ``start`` for a further path), 'remeshes', 'floor_steps', 'wall_s'.
+        ``start`` for a further path), 'remeshes', 'floor_steps', 'wall_s', 'contacts'
+        ((n, 4): step, i, j, λ in µN per µm of every contact), 'contact_pairs' (each pair
+        that touched: 'pair', 'from_gamma', 'last_gamma', 'force_end').
 
         Raises:
             InputError: a rate or strain that is not positive and finite.
-            ClearanceError: a gap would fall below d_cl (contact is not built yet).
+            ClearanceError: a gap would fall below d_cl (without contact; with it, one the
+                constraints cannot hold).
             micro.ale.MeshMotionError: a mesh motion beyond ``min_area_ratio``.
         """
         from .fe import MPI
