@@ -69,11 +69,11 @@ for rate in mine:  # a rate whose gaps would close below d_cl and that contact d
         failed.append({"rate_1_per_s": float(rate), "error": str(e)})
 model.close()
 res = None
-for r in done:
+for r in done:  # the contacts' step rows shift by the steps before them
     res = r if res is None else RVEPathResult(merge_rates(res.end, r.end), np.concatenate(
         [res.rate_index, r.rate_index + res.end.gamma_dot.size]), {k: np.concatenate([res.steps[k], r.steps[k]])
                                                                    for k in res.steps}, res.info + r.info, res.controls,
-                                                  np.concatenate([res.contacts, r.contacts + [res.rate_index.size, 0, 0, 0]]))
+                                              np.concatenate([res.contacts, r.contacts + [res.rate_index.size, 0, 0, 0]]))
 failed = sum(world.allgather(failed), [])
 wall_mine = time.perf_counter() - t0
 parts = world.gather(res, root=0)
@@ -98,7 +98,8 @@ if world.rank == 0:
         say(f"{d['rate']:8.3g} 1/s: {d['steps']:3d} steps, {d['remeshes']} remeshes, {d['floor_steps']} at the floor, "
             f"{d['wall_s']:.1f} s" + "".join(f"; fibres {c['pair'][0]} and {c['pair'][1]} in contact from γ = "
                                              f"{c['from_gamma']:.4g}, λ = {c['force_end']:.3g} µN/µm at 5 %"
-                                             for c in d["contacts"])))
+                                             for c in d["contacts"])
+            + (f" (their share of τ_RVE {d['tau_contact_end']:.4g} Pa)" if d["contacts"] else ""))
     for f in failed:
         say(f"{f['rate_1_per_s']:8.3g} 1/s: not run to 5 %: {f['error']}")
     say(f"step cost / (assembly + LU): median {np.median(ratios):.2f}, max {ratios.max():.2f} (steps without a "

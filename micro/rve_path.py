@@ -441,7 +441,7 @@ class RVEPath:
             steps.append(p["steps"])
             contacts.append(p["contacts"])
             info.append(dict(rate=float(rate), steps=int(p["steps"]["dt"].size), remeshes=p["remeshes"],
-                             contacts=p["contact_pairs"],
+                             contacts=p["contact_pairs"], tau_contact_end=float(p["steps"]["tau_contact"][-1]),
                              floor_steps=p["floor_steps"], wall_s=p["wall_s"]))
         wall = dict(total_s=time.perf_counter() - t0, mesh_s=self._mesh0.wall_s)
         controls = dict(gap_fraction=self.gap_fraction, min_steps=self.min_steps, max_steps=self.max_steps,

@@ -47,7 +47,8 @@ class RVEPathResult:
         steps: {name: (n_rows, ...) array} for the names of :data:`STEP_ARRAYS`.
         info: per rate {'rate', 'steps', 'remeshes', 'floor_steps', 'wall_s', 'contacts'}:
             'contacts' the pairs that touched, each {'pair': [i, j], 'from_gamma',
-            'last_gamma', 'force_end' (µN per µm at the path's end, 0 if apart)}.
+            'last_gamma', 'force_end' (µN per µm at the path's end, 0 if apart)};
+            'tau_contact_end' the contact forces' share of τ_RVE at the end (Pa).
         controls: the step controls (gap fraction, step bounds, remesh ratio, stepper,
             contact, contact margin).
         contacts: (n_c, 4) every contact of every step: (step row, i, j, λ in µN per µm).

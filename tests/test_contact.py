@@ -177,6 +177,36 @@ def test_pair_geometry_uses_the_nearest_image():
     np.testing.assert_allclose(nu[[tuple(x) for x in lab].index((2, -2))], [0.0, -1.0])
 
 
+def test_a_constraint_row_is_the_linearised_gap_after_the_step():
+    """α (N U − h) = g + ν·(Δ_q − Δ_p) − d_cl for any U, Δ = α V + β (V: the free
+    unknowns U and the prescribed velocities); a pair of prescribed fibres has no row."""
+    rng = np.random.default_rng(3)
+    X = np.array([[1.0, 1.2], [4.0, 1.2], [2.6, 3.3], [9.6, 3.0], [5.0, 6.8]])  # 0, 1 South; 4 North
+    r = np.full(5, 1.0)
+    cols = [[(4, 0)], (2, 0), (2, 1), (3, 0), (3, 1)]
+    cs = ContactStep(cols, r, 10.0, 8.0, [2, 3], 0.01, 0.5)
+    g, lab = gaps(X, r, 10.0, 8.0, [2, 3])
+    alpha, c0 = 0.3, 0.7
+    beta = 0.01 * rng.normal(size=X.shape)
+
+    def velocities(c):
+        V = np.zeros_like(X)
+        V[4, 0] = c[0]
+        for j, (k, d) in enumerate(cols[1:]):
+            V[k, d] = c[1 + j]
+        return V
+
+    N, h, nu, presc = cs.rows(X, g, lab, alpha, beta, velocities(np.r_[c0, np.zeros(4)]))
+    assert presc[[tuple(x) for x in lab].index((0, 1))]  # two South fibres
+    assert presc[[tuple(x) for x in lab].index((0, 4))]  # a South and the North one
+    for _ in range(5):
+        U = rng.normal(size=4)
+        D = alpha * velocities(np.r_[c0, U]) + beta
+        lin = np.array([g[k] + nu[k] @ (D[q] - (D[p] if q >= 0 else 0.0)) if q >= 0 else g[k] + nu[k] @ D[p]
+                        for k, (p, q) in enumerate(lab)]) - 0.01
+        np.testing.assert_allclose(alpha * (N @ U - h), lin, rtol=0, atol=1e-13)
+
+
 def test_the_path_at_the_slowest_rate_reaches_5_percent_in_contact(tmp_path):
     """Seed 0, coarse, 0.001 1/s: without contact fibres 11 and 17 would close below d_cl
     before 5 %; with it the path reaches 5 % with every gap ≥ d_cl, the pair in contact
