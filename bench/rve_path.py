@@ -73,7 +73,8 @@ for r in done:  # the contacts' step rows shift by the steps before them
     res = r if res is None else RVEPathResult(merge_rates(res.end, r.end), np.concatenate(
         [res.rate_index, r.rate_index + res.end.gamma_dot.size]), {k: np.concatenate([res.steps[k], r.steps[k]])
                                                                    for k in res.steps}, res.info + r.info, res.controls,
-                                              np.concatenate([res.contacts, r.contacts + [res.rate_index.size, 0, 0, 0]]))
+                                              np.concatenate([res.contacts, r.contacts + [res.rate_index.size, 0, 0,
+                                                                                          0]]))
 failed = sum(world.allgather(failed), [])
 wall_mine = time.perf_counter() - t0
 parts = world.gather(res, root=0)
