@@ -30,8 +30,12 @@ linear system, so the answer is exact to round-off, not a penalty or a regularis
 The primal velocities are then re-solved on the identified state (stuck unknowns at rest,
 sliding ones at ±F_s, elastic ones with κ in the matrix, touching pairs at their gap) and
 :func:`kkt_residuals` measures stationarity, primal and dual feasibility, complementarity
-and the springs' laws. Frictionless contact only (the tangential motion of a touching
-pair is free); Coulomb friction at contacts is not built.
+and the springs' laws. The contact is frictionless (the tangential motion of a touching
+pair is free) by default; with ``friction`` μ > 0, Coulomb friction |f_t| ≤ μλ along
+the pairs' tangential rows T, by a fixed point on the normal forces: each pass is the
+problem above with Tresca thresholds μλ̄ (one more box-bounded dual variable per pair,
+solved exactly), the passes end when λ repeats to round-off, and the primal re-solve then
+imposes f_t = ±μλ on the sliding pairs and zero slip on the sticking ones exactly.
 
 Units: µm/s, µN per µm, µN per µm per µm/s.
 """
@@ -65,6 +69,9 @@ class ContactSolution:
             step is d_cl).
         iterations: active-set iterations of :func:`bounded_qp`.
         status: how it ended.
+        friction_force: the Coulomb friction force per pair (µN per µm) on its second
+            member along its tangent row (−t; on the first member the opposite), 0 when
+            frictionless.
     """
 
     U: np.ndarray
@@ -74,6 +81,7 @@ class ContactSolution:
     touching: np.ndarray
     iterations: int
     status: str
+    friction_force: np.ndarray
 
 
 def bounded_qp(Q, q, lower, upper, *, max_iter: int | None = None):
@@ -188,8 +196,25 @@ def _inputs(R, b, F_s, N, h, stiffness, previous, anchor):
     return 0.5 * (R + R.T), b, Fs, N, h, kappa, np.clip(z0, -Fs, Fs), a
 
 
-def solve_springs_in_contact(R, b, F_s, N, h, *, stiffness=None, previous=None, anchor=None,
-                             rtol: float = 1e-10) -> ContactSolution:
+def _friction_inputs(friction, T, slip, n, m):
+    mu = _vector("friction", friction, m)
+    if np.any(~np.isfinite(mu)) or np.any(mu < 0):
+        raise InputError("friction coefficients μ must be finite and ≥ 0")
+    if T is None:
+        if np.any(mu > 0):
+            raise InputError("Coulomb friction at the contacts needs their tangential rows T")
+        T = np.zeros((m, n))
+    T = np.asarray(T, dtype=float).reshape(-1, n) if np.asarray(T).size else np.zeros((0, n))
+    if T.shape != (m, n) or not np.all(np.isfinite(T)):
+        raise InputError(f"the tangential rows T have shape {T.shape}, expected ({m}, {n}), finite")
+    c = np.zeros(m) if slip is None else _vector("slip", slip, m)
+    if not np.all(np.isfinite(c)):
+        raise InputError("the prescribed slip rates must be finite")
+    return mu, T, c
+
+
+def solve_springs_in_contact(R, b, F_s, N, h, *, stiffness=None, previous=None, anchor=None, friction=0.0, T=None,
+                             slip=None, rtol: float = 1e-10, max_fixed_point: int = 200) -> ContactSolution:
     """The exact velocities of free unknowns held by threshold springs and kept apart by
     contact constraints N U ≥ h (see the module docstring).
 
@@ -203,84 +228,123 @@ def solve_springs_in_contact(R, b, F_s, N, h, *, stiffness=None, previous=None, 
         stiffness: κ per unknown (µN per µm per µm/s; inf: rigid-plastic), or None.
         previous: the elastic springs' balance forces z⁰ from the previous step (µN per µm).
         anchor: a, the velocity the springs resist motion relative to (µm/s), or None.
+        friction: μ per pair (scalar or (m,), ≥ 0): Coulomb friction at the contacts,
+            |f_t| ≤ μ λ, opposing the slip where the pair slides; 0 (default): frictionless.
+        T: (m, n) tangential rows (the pair's unit tangent, as N holds its normal); needed
+            when some μ > 0.
+        slip: (m,) the prescribed part of each pair's slip rate (µm/s): the slip is
+            T U + slip.
         rtol: relative tolerance that classifies a spring as sliding and a pair as touching.
+        max_fixed_point: with friction, the largest number of fixed-point passes on the
+            normal forces (each pass a Tresca problem with thresholds μλ, solved exactly).
 
     Raises:
         micro.errors.InputError: R not symmetric positive definite, negative thresholds,
             shapes that do not match, non-finite input.
         InfeasibleContactError: the constraints cannot all hold.
+        micro.errors.RunError: the friction's fixed point did not settle.
     """
     from scipy.linalg import cho_factor, cho_solve
 
     R, b, Fs, N, h, kappa, z0, a = _inputs(R, b, F_s, N, h, stiffness, previous, anchor)
     n, m = b.size, h.size
+    mu, T, slip = _friction_inputs(friction, T, slip, n, m)
     if n == 0:
         if np.any(h > 0):
             raise InfeasibleContactError("a contact constraint with no free unknown cannot hold")
-        return ContactSolution(np.zeros(0), np.zeros(0), np.zeros(0, bool), np.zeros(m), h >= 0, 0, "no unknowns")
+        return ContactSolution(np.zeros(0), np.zeros(0), np.zeros(0, bool), np.zeros(m), h >= 0, 0, "no unknowns",
+                               np.zeros(m))
     try:
         cf = cho_factor(R, lower=True)
     except np.linalg.LinAlgError:
         raise InputError("the resistance matrix R is not positive definite") from None
     b_a, h_a = b + R @ a, h - N @ a  # in V = U − a the springs are anchored at 0
+    c_a = -(slip + T @ a)  # the slip is T V − c_a
+    fr = np.nonzero(mu > 0)[0]  # pairs with friction: their tangential forces t join the dual
     elastic = np.isfinite(kappa) & (Fs > 0)
-    Bt = np.vstack([np.eye(n), -N])  # B = [I, −Nᵀ]: w = b + B (z, λ)
-    RiB = cho_solve(cf, Bt.T)
-    Q = Bt @ RiB
+    Bt = np.vstack([np.eye(n), -N, T[fr]])  # w = b + z − Nᵀλ + T_frᵀ t
+    Q = Bt @ cho_solve(cf, Bt.T)
     q = Bt @ cho_solve(cf, b_a)
     ie = np.nonzero(elastic)[0]
     Q[ie, ie] += 1.0 / kappa[ie]
     q[ie] -= z0[ie] / kappa[ie]
-    q[n:] -= h_a
-    lo = np.concatenate([-Fs, np.zeros(m)])
-    hi = np.concatenate([Fs, np.full(m, np.inf)])
-    y, iters = bounded_qp(Q, q, lo, hi)
-    z, lam = np.clip(y[:n], -Fs, Fs), np.maximum(y[n:], 0.0)
-    V = -cho_solve(cf, b_a + z - N.T @ lam)
+    q[n:n + m] -= h_a
+    q[n + m:] += c_a[fr]
+    lam_bar, iters = np.zeros(m), 0
+    for _ in range(max_fixed_point):  # frictionless: one pass
+        g = mu[fr] * lam_bar[fr]
+        y, it = bounded_qp(Q, q, np.concatenate([-Fs, np.zeros(m), -g]), np.concatenate([Fs, np.full(m, np.inf), g]))
+        iters += it
+        lam = np.maximum(y[n:n + m], 0.0)
+        if fr.size == 0 or np.abs(lam - lam_bar).max() <= 1e-13 * max(float(np.abs(lam).max()), 1e-300):
+            break
+        lam_bar = lam
+    else:
+        raise RunError(f"Coulomb friction at the contacts: the normal forces did not settle in {max_fixed_point} "
+                       "fixed-point passes")
+    z = np.clip(y[:n], -Fs, Fs)
+    t = np.zeros(m)
+    t[fr] = np.clip(y[n + m:], -mu[fr] * lam[fr], mu[fr] * lam[fr])
+    V = -cho_solve(cf, b_a + z - N.T @ lam + T.T @ t)
     # the state, and the primal re-solve on it
     fscale = max(float(np.abs(b_a).max()), float(Fs.max()), float(np.abs(N.T @ lam).max(initial=0.0)), 1e-300)
     sliding = (Fs > 0) & (np.abs(np.abs(z) - Fs) <= rtol * fscale)
     stuck = (Fs > 0) & ~sliding & ~elastic
     vscale = max(float(np.abs(V).max()), float(np.abs(h_a).max(initial=0.0)), 1e-300)
-    slack = N @ V - h_a
-    act = (lam > 0) | (np.abs(slack) <= rtol * vscale * np.maximum(np.abs(N).sum(axis=1), 1.0))
+    wN = rtol * vscale * np.maximum(np.abs(N).sum(axis=1), 1.0)
+    act = (lam > 0) | (np.abs(N @ V - h_a) <= wN)
+    gthr = mu * lam
+    f_slide = (mu > 0) & act & (lam > 0) & (np.abs(np.abs(t) - gthr) <= rtol * fscale)
+    f_stick = (mu > 0) & act & (lam > 0) & ~f_slide
+    sig = np.sign(t) * f_slide * mu  # t_j = σ_j μ_j λ_j on a sliding pair
     mv = np.nonzero(~stuck)[0]
-    A = np.nonzero(act)[0]
-    NA = N[np.ix_(A, mv)]
-    if mv.size and (A.size == 0 or np.linalg.matrix_rank(NA) == A.size):
+    A, S = np.nonzero(act)[0], np.nonzero(f_stick)[0]
+    E = np.vstack([N[np.ix_(A, mv)], T[np.ix_(S, mv)]])
+    if mv.size and (E.shape[0] == 0 or np.linalg.matrix_rank(E) == E.shape[0]):
         K = R[np.ix_(mv, mv)].copy()
         rhs = -b_a[mv].copy()
         el = elastic[mv] & ~sliding[mv]
-        ie = np.nonzero(el)[0]
-        K[ie, ie] += kappa[mv][ie]
+        iel = np.nonzero(el)[0]
+        K[iel, iel] += kappa[mv][iel]
         rhs -= np.where(el, z0[mv], z[mv])
-        Kkt = np.block([[K, -NA.T], [NA, np.zeros((A.size, A.size))]])
-        sol = np.linalg.solve(Kkt, np.concatenate([rhs, h_a[A]]))
+        colsA = (-N[A] + sig[A, None] * T[A])[:, mv].T  # the normal force's column, friction of sliding pairs in it
+        k, na = mv.size, A.size
+        Kkt = np.zeros((k + E.shape[0], k + E.shape[0]))
+        Kkt[:k, :k], Kkt[:k, k:k + na], Kkt[:k, k + na:] = K, colsA, T[np.ix_(S, mv)].T
+        Kkt[k:, :k] = E
+        sol = np.linalg.solve(Kkt, np.concatenate([rhs, h_a[A], c_a[S]]))
         V = np.zeros(n)
-        V[mv] = sol[:mv.size]
+        V[mv] = sol[:k]
         lam = np.zeros(m)
-        lam[A] = np.maximum(sol[mv.size:], 0.0)
+        lam[A] = np.maximum(sol[k:k + na], 0.0)
+        t = sig * lam
+        t[S] = sol[k + na:]
         e = elastic & ~sliding
         z[e] = z0[e] + kappa[e] * V[e]
-        z[stuck] = -(R @ V + b_a - N.T @ lam)[stuck]  # the stuck springs carry what is left
+        z[stuck] = -(R @ V + b_a - N.T @ lam + T.T @ t)[stuck]  # the stuck springs carry what is left
         status = "active set exact, primal re-solved"
     else:
         V[stuck] = 0.0
         status = "active set exact (dependent touching pairs: dual values kept)"
-    slack = N @ V - h_a
-    touching = np.abs(slack) <= rtol * vscale * np.maximum(np.abs(N).sum(axis=1), 1.0)
-    return ContactSolution(V + a, -z, sliding, lam, touching | (lam > 0), iters, status)
+    touching = np.abs(N @ V - h_a) <= wN
+    return ContactSolution(V + a, -z, sliding, lam, touching | (lam > 0), iters, status, -t)
 
 
-def kkt_residuals(R, b, F_s, N, h, sol: ContactSolution, *, stiffness=None, previous=None, anchor=None) -> dict:
+def kkt_residuals(R, b, F_s, N, h, sol: ContactSolution, *, stiffness=None, previous=None, anchor=None,
+                  friction=0.0, T=None, slip=None) -> dict:
     """The optimality conditions of :func:`solve_springs_in_contact` at ``sol``, each as a
-    relative residual (0 when exact): 'stationarity' (|RU + b + z − Nᵀλ| over the force
-    scale), 'primal' (constraint violation over the velocity scale), 'dual' (negative
-    contact forces), 'complementarity' (|λ_j (N U − h)_j|), 'box' (|z| beyond F_s),
-    'stuck' (a rigid-plastic spring below F_s that moves), 'direction' (a sliding
-    rigid-plastic spring not opposing the motion), 'elastic' (z ≠ clip(z⁰ + κ(U − a)))."""
+    relative residual (0 when exact): 'stationarity' (|RU + b + z − Nᵀλ + Tᵀt| over the
+    force scale), 'primal' (constraint violation over the velocity scale), 'dual'
+    (negative contact forces), 'complementarity' (|λ_j (N U − h)_j|), 'box' (|z| beyond
+    F_s), 'stuck' (a rigid-plastic spring below F_s that moves), 'direction' (a sliding
+    rigid-plastic spring not opposing the motion), 'elastic' (z ≠ clip(z⁰ + κ(U − a))),
+    'free' (a force on an unknown without spring), 'cone' (|t| beyond μλ), 'stick' (a
+    pair below its friction limit that slips), 'slip' (a slipping pair whose friction is
+    not μλ against the slip)."""
     R, b, Fs, N, h, kappa, z0, a = _inputs(R, b, F_s, N, h, stiffness, previous, anchor)
+    mu, T, c = _friction_inputs(friction, T, slip, b.size, h.size)
     U, z, lam = np.asarray(sol.U, float), -np.asarray(sol.spring_force, float), np.asarray(sol.contact_force, float)
+    t = -np.asarray(sol.friction_force, float)
     V = U - a
     fscale = max(float(np.abs(b).max(initial=0.0)), float(Fs.max(initial=0.0)),
                  float(np.abs(R @ U).max(initial=0.0)), float(np.abs(N.T @ lam).max(initial=0.0)), 1e-300)
@@ -290,8 +354,11 @@ def kkt_residuals(R, b, F_s, N, h, sol: ContactSolution, *, stiffness=None, prev
     elastic = np.isfinite(kappa) & (Fs > 0)
     below = np.abs(z) < Fs * (1 - 1e-8)
     zel = np.clip(z0 + np.where(elastic, kappa, 0.0) * V, -Fs, Fs)
+    s = T @ U + c  # the pairs' slip rates
+    lim = mu * lam
+    slips = np.abs(s) > 1e-9 * vscale
     return {
-        "stationarity": float(np.abs(R @ U + b + z - N.T @ lam).max(initial=0.0)) / fscale,
+        "stationarity": float(np.abs(R @ U + b + z - N.T @ lam + T.T @ t).max(initial=0.0)) / fscale,
         "primal": float(np.maximum(-slack, 0.0).max(initial=0.0)) / vscale,
         "dual": float(np.maximum(-lam, 0.0).max(initial=0.0)) / fscale,
         "complementarity": float(np.abs(lam * slack).max(initial=0.0)) / (fscale * vscale),
@@ -300,4 +367,7 @@ def kkt_residuals(R, b, F_s, N, h, sol: ContactSolution, *, stiffness=None, prev
         "direction": float(np.maximum(-(z * V)[rigid], 0.0).max(initial=0.0)) / (fscale * vscale),
         "elastic": float(np.abs((z - zel)[elastic]).max(initial=0.0)) / fscale,
         "free": float(np.abs(z[Fs == 0]).max(initial=0.0)) / fscale,
+        "cone": float(np.maximum(np.abs(t) - lim, 0.0).max(initial=0.0)) / fscale,
+        "stick": float(np.abs(s[np.abs(t) < lim * (1 - 1e-8)]).max(initial=0.0)) / vscale,
+        "slip": float(np.abs((t - lim * np.sign(s))[slips]).max(initial=0.0)) / fscale,
     }

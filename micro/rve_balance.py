@@ -95,16 +95,17 @@ def spring_problem(setup, M, e, c0_eff, h_free):
     return R, b, Fs, dpf
 
 
-def free_velocities_in_contact(setup, M, e, c0_eff, N, h, kappa=None, z_prev=None):
+def free_velocities_in_contact(setup, M, e, c0_eff, N, h, kappa=None, z_prev=None, friction=0.0, T=None, slip=None):
     """As :func:`free_velocities` (platens) with contact constraints N U ≥ h on the free
     unknowns (rows dimensionless, h in µm/s), solved together with the springs by
-    :func:`~micro.contact.solve_springs_in_contact`. Returns (U, spring force, sliding,
-    the :class:`~micro.contact.ContactSolution`)."""
+    :func:`~micro.contact.solve_springs_in_contact` (Coulomb friction μ = ``friction``
+    along the tangential rows T, the slip T U + ``slip`` in µm/s, if μ > 0). Returns (U,
+    spring force, sliding, the :class:`~micro.contact.ContactSolution`)."""
     from .contact import solve_springs_in_contact
 
     R, b, Fs, dpf = spring_problem(setup, M, e, c0_eff, np.zeros(M.shape[0] - 1))
     sol = solve_springs_in_contact(R, b, Fs, N, h, stiffness=kappa if np.any(Fs > 0) else None,
-                                   previous=z_prev if np.any(Fs > 0) else None)
+                                   previous=z_prev if np.any(Fs > 0) else None, friction=friction, T=T, slip=slip)
     sliding = sol.sliding.copy()
     if setup.springs and setup.F_s == 0:  # springs with no threshold: every fibre is free to move
         sliding.reshape(-1, dpf)[:, :2] = True

@@ -12,6 +12,9 @@ step's complementarity problem (:mod:`micro.contact`), and the contact forces on
   part) keeps the *true* gap after the step at d_cl or more, not only to first order. The
   free fibres' velocities are the unknowns; a fixed (South row) or driven (North row)
   fibre's velocity is prescribed and goes to the right-hand side.
+* **Friction** (optional, μ > 0): Coulomb friction at fibre–fibre contacts along the
+  tangent τ = (−ν_y, ν_x), against the pair's slip rate τ·(V_q − V_p) (the prescribed
+  part on the right); the sides are frictionless.
 * **Activation.** A pair enters the step's problem when its gap at the step's start, or
   its predicted gap after the step, is below d_cl (1 + ``margin``) (``margin`` = 0.5 by
   default: pairs within 1.5 d_cl), and when it touched in the previous step. A pair that
@@ -33,7 +36,7 @@ import numpy as np
 from .checks import positive
 from .errors import RunError
 
-__all__ = ["gaps", "pair_name", "normals", "ContactUnpreventableError", "ContactStep", "contact_forces"]
+__all__ = ["gaps", "pair_name", "normals", "tangents", "ContactUnpreventableError", "ContactStep", "contact_forces"]
 
 
 class ContactUnpreventableError(RunError):
@@ -75,16 +78,26 @@ def normals(X, lab, Lx) -> np.ndarray:
     return nu
 
 
-def contact_forces(lab, nu, lam, n_fibres) -> np.ndarray:
-    """The contact forces on every fibre (n_fibres, 2), µN per µm: λ ν on the second
-    member of each pair, −λ ν on the first (a side's reaction is the side's)."""
+def tangents(nu) -> np.ndarray:
+    """Unit tangents τ = (−ν_y, ν_x) of the normals ``nu`` (n, 2)."""
+    nu = np.asarray(nu, dtype=float).reshape(-1, 2)
+    return np.column_stack([-nu[:, 1], nu[:, 0]])
+
+
+def contact_forces(lab, nu, lam, n_fibres, friction=None) -> np.ndarray:
+    """The contact forces on every fibre (n_fibres, 2), µN per µm: λ ν + f_t τ on the
+    second member of each pair, the opposite on the first (a side's reaction is the
+    side's); f_t the friction forces (µN per µm, default none)."""
     f = np.zeros((n_fibres, 2))
-    for (p, q), v, l in zip(np.asarray(lab, dtype=int).reshape(-1, 2), np.asarray(nu).reshape(-1, 2), lam):
+    ft = np.zeros(len(lam)) if friction is None else np.asarray(friction, dtype=float)
+    tau = tangents(nu)
+    for (p, q), v, tv, l, t in zip(np.asarray(lab, dtype=int).reshape(-1, 2), np.asarray(nu).reshape(-1, 2), tau,
+                                   lam, ft):
         if q >= 0:
-            f[q] += l * v
-            f[p] -= l * v
+            f[q] += l * v + t * tv
+            f[p] -= l * v + t * tv
         else:
-            f[p] += l * v
+            f[p] += l * v + t * tv
     return f
 
 
@@ -95,14 +108,17 @@ class ContactStep:
         cols: the path's basis columns (driver first, then (k, d) of every free unknown).
         radii: fibre radii (µm). Lx, Ly: the cell (µm). side_fibres: the free fibres.
         clearance: d_cl (µm, > 0). margin: the activation margin, a fraction of d_cl.
+        friction: μ, Coulomb friction at fibre–fibre contacts (≥ 0; the sides are
+            frictionless).
     """
 
-    def __init__(self, cols, radii, Lx, Ly, side_fibres, clearance: float, margin: float):
+    def __init__(self, cols, radii, Lx, Ly, side_fibres, clearance: float, margin: float, friction: float = 0.0):
         self.col_of = {c: j for j, c in enumerate(cols[1:])}
         self.nu_free = len(cols) - 1
         self.radii, self.Lx, self.Ly, self.side = np.asarray(radii, float), float(Lx), float(Ly), list(side_fibres)
         self.d_cl = positive("the clearance d_cl", clearance, "µm")
         self.margin = positive("the contact activation margin", margin)
+        self.friction = positive("the friction coefficient at contacts", friction, allow_zero=True)
 
     def threshold(self) -> float:
         """The activation gap d_cl (1 + margin), µm."""
@@ -111,12 +127,14 @@ class ContactStep:
     def rows(self, X, g, lab, alpha, beta, V_pres):
         """Constraint rows for the pairs ``lab`` (gaps ``g`` at positions ``X``, µm):
         (N (m, n_free), h (m,) µm/s, normals (m, 2), prescribed (m,) bool: rows with no
-        free unknown)."""
+        free unknown, T (m, n_free) the tangential rows, slip (m,) µm/s their prescribed
+        part; a side's tangential row is zero)."""
         nu = normals(X, lab, self.Lx)
+        tau = tangents(nu)
         m = len(g)
-        N = np.zeros((m, self.nu_free))
+        N, T, slip = np.zeros((m, self.nu_free)), np.zeros((m, self.nu_free)), np.zeros(m)
         rhs = self.d_cl - np.asarray(g, float)
-        for r, ((p, q), v) in enumerate(zip(np.asarray(lab, int).reshape(-1, 2), nu)):
+        for r, ((p, q), v, tv) in enumerate(zip(np.asarray(lab, int).reshape(-1, 2), nu, tau)):
             members = ((q, 1.0), (p, -1.0)) if q >= 0 else ((p, 1.0),)
             for k, sgn in members:
                 rhs[r] -= sgn * float(v @ beta[k])
@@ -124,10 +142,12 @@ class ContactStep:
                     j = self.col_of.get((k, d))
                     if j is not None:
                         N[r, j] += sgn * v[d]
+                        T[r, j] += sgn * tv[d] * (q >= 0)
             rhs[r] /= alpha
             for k, sgn in members:
                 rhs[r] -= sgn * float(v @ V_pres[k])
-        return N, rhs, nu, ~np.any(N != 0, axis=1)
+                slip[r] += sgn * float(tv @ V_pres[k]) * (q >= 0)
+        return N, rhs, nu, ~np.any(N != 0, axis=1), T, slip
 
     def solve(self, setup, M, e, c0, kappa, z_prev, X, alpha, beta, velocities, carried=()):
         """The step's springs and contacts: starts from the pairs below the threshold and
@@ -143,7 +163,8 @@ class ContactStep:
 
         Returns a dict: U, spring, sliding (as free_velocities), idx (the pairs in the
         problem), lam (their contact forces, µN per µm), touching, nu, held (bool over
-        every pair: in the problem and predicted within the threshold after the step).
+        every pair: in the problem and predicted within the threshold after the step),
+        friction (their friction forces along τ on the second member, µN per µm).
 
         Raises:
             ContactUnpreventableError: a pair of prescribed fibres would close below d_cl.
@@ -157,7 +178,7 @@ class ContactStep:
         V_pres = velocities(np.concatenate([[c0], np.zeros(self.nu_free)]))
         for _ in range(lab.shape[0] + 1):
             idx = np.array(sorted(S), dtype=int)
-            N, h, nu, presc = self.rows(X, g0[idx], lab[idx], alpha, beta, V_pres)
+            N, h, nu, presc, T, slip = self.rows(X, g0[idx], lab[idx], alpha, beta, V_pres)
             bad = presc & (h > 1e-9 * max(self.d_cl / alpha, 1e-300))
             if bad.any():
                 k = idx[np.argmax(bad)]
@@ -165,7 +186,9 @@ class ContactStep:
                     f"{pair_name(lab[k])} would close below d_cl = {self.d_cl:g} µm, and the motions of both are "
                     "prescribed: no contact force can hold them apart")
             keep = ~presc
-            U, s, sliding, sol = free_velocities_in_contact(setup, M, e, e * c0, N[keep], h[keep], kappa, z_prev)
+            mu = self.friction * (lab[idx][keep, 1] >= 0)
+            U, s, sliding, sol = free_velocities_in_contact(setup, M, e, e * c0, N[keep], h[keep], kappa, z_prev,
+                                                            mu, T[keep], slip[keep])
             V = velocities(np.concatenate([[c0], U]))
             g_pred, _ = gaps(X + alpha * V + beta, self.radii, self.Lx, self.Ly, self.side)
             new = set(np.nonzero(g_pred < thr)[0].tolist()) - S
@@ -176,7 +199,9 @@ class ContactStep:
         lam[keep] = sol.contact_force
         touching = np.zeros(idx.size, dtype=bool)
         touching[keep] = sol.touching
+        ft = np.zeros(idx.size)
+        ft[keep] = sol.friction_force
         held = np.zeros(lab.shape[0], dtype=bool)
         held[idx] = g_pred[idx] < thr
         return dict(U=U, spring=s, sliding=sliding, idx=idx, lab=lab[idx], lam=lam, touching=touching, nu=nu,
-                    held=held)
+                    held=held, friction=ft)

@@ -130,6 +130,8 @@ class RVEPath:
             today's behaviour): a gap closing below d_cl raises :class:`ClearanceError`.
         contact_margin: the activation margin, a fraction of d_cl: pairs within
             d_cl (1 + margin) enter the step's problem (default 0.5).
+        contact_friction: μ, Coulomb friction at fibre–fibre contacts (default 0:
+            frictionless; the sides are frictionless).
         comm: MPI communicator (default COMM_WORLD).
 
     Raises:
@@ -139,7 +141,8 @@ class RVEPath:
 
     def __init__(self, setup: RVESetup | None = None, *, law="maxwell", mesh=None, gap_fraction: float = 0.25,
                  min_steps: int = 10, max_steps: int = 400, remesh_area_ratio: float = 0.5,
-                 min_area_ratio: float = 0.2, contact: bool = False, contact_margin: float = 0.5, comm=None):
+                 min_area_ratio: float = 0.2, contact: bool = False, contact_margin: float = 0.5,
+                 contact_friction: float = 0.0, comm=None):
         from .rve import _mesh_spec
 
         self.setup = RVESetup() if setup is None else setup
@@ -166,6 +169,7 @@ class RVEPath:
             raise InputError(f"contact must be True or False, got {contact!r}")
         self.contact = contact
         self.contact_margin = positive("contact_margin", contact_margin)
+        self.contact_friction = positive("contact_friction", contact_friction, allow_zero=True)
         self.comm = comm
         cell = self.setup.cell
         self.X0 = np.array([[f.x, f.y] for f in cell.fibres])
@@ -278,7 +282,8 @@ class RVEPath:
         rows = {k: [] for k in STEP_ARRAYS}
         t, V_prev, dt_prev, floor_steps = 0.0, None, None, 0
         nf, d_cl = self.X0.shape[0], st.cell.clearance
-        cstep = ContactStep(cols, self.radii, st.cell.Lx, st.cell.Ly, free_y, d_cl, self.contact_margin)
+        cstep = ContactStep(cols, self.radii, st.cell.Lx, st.cell.Ly, free_y, d_cl, self.contact_margin,
+                            self.contact_friction)
         carried, contacts, pairs = np.zeros(0, dtype=int), [], {}
         g_old, _ = _gaps(X, self.radii, st.cell.Lx, st.cell.Ly, free_y)
         with progress_bar(t_end, desc=f"RVE path at {rate:g} 1/s", comm=comm, enable=show_progress,
@@ -348,7 +353,7 @@ class RVEPath:
                 if self.contact:
                     tch = cs["touching"]
                     n_touch = int(np.count_nonzero(tch))
-                    fc = contact_forces(cs["lab"][tch], cs["nu"][tch], cs["lam"][tch], nf)
+                    fc = contact_forces(cs["lab"][tch], cs["nu"][tch], cs["lam"][tch], nf, cs["friction"][tch])
                     carried = cs["idx"][tch]
                     for (i, j), lam in zip(cs["lab"][tch], cs["lam"][tch]):
                         contacts.append((len(rows["dt"]), i, j, lam))
@@ -447,6 +452,7 @@ class RVEPath:
         controls = dict(gap_fraction=self.gap_fraction, min_steps=self.min_steps, max_steps=self.max_steps,
                         remesh_area_ratio=self.remesh_area_ratio, min_area_ratio=self.min_area_ratio,
                         contact=self.contact, contact_margin=self.contact_margin,
+                        contact_friction=self.contact_friction,
                         stepper="AB2 (Euler first step)")
         end = RVEResult(setup=st.describe(), law=self.law.parameters(), analysis="path", gamma_dot=rates,
                         dP_req=st.dP_req, mesh=dict(self.mesh_info, spec=self.mesh_spec.__dict__),

@@ -15,7 +15,7 @@ from micro.errors import InputError
 from micro.fe import MPI
 from micro.friction import solve_threshold_springs
 from micro.geometry import PeriodicCell
-from micro.rve_contact import ContactStep, contact_forces, gaps, normals
+from micro.rve_contact import ContactStep, contact_forces, gaps, normals, tangents
 from micro.rve_path import RVEPath, RVEPathResult
 from micro.rve_setup import RVESetup, rve_cell
 
@@ -39,18 +39,19 @@ def _problem(seed):
     Fs = rng.uniform(0.0, 3.0, size=n) * (rng.random(n) > 0.2)
     kappa = np.where(rng.random(n) > 0.5, rng.uniform(0.1, 10.0, size=n), np.inf)
     z0 = rng.uniform(-1, 1, size=n) * Fs * np.isfinite(kappa)
-    N = np.zeros((m, n))
-    for j in range(m):  # a pair: +ν on one fibre's two unknowns, −ν on another's
+    N, T = np.zeros((m, n)), np.zeros((m, n))
+    for j in range(m):  # a pair: +ν on one fibre's two unknowns, −ν on another's; τ ⊥ ν
         p, q = rng.choice(max(n // 2, 1), size=2, replace=n // 2 < 2)
         nu = rng.normal(size=2)
         nu /= np.linalg.norm(nu)
         for k, sgn in ((q, 1.0), (p, -1.0)):
             cols = [c for c in (2 * k, 2 * k + 1) if c < n]
             N[j, cols] += sgn * nu[:len(cols)]
+            T[j, cols] += sgn * np.array([-nu[1], nu[0]])[:len(cols)]
         if not N[j].any():
             N[j, rng.integers(n)] = 1.0
     h = N @ rng.normal(size=n) - rng.uniform(0.0, 1.0, size=m) * (rng.random(m) > 0.3)
-    return R, b, Fs, N, h, kappa, z0
+    return R, b, Fs, N, h, kappa, z0, T, rng.normal(size=m)
 
 
 def _spring_energy(U, Fs, kappa, z0):
@@ -63,7 +64,7 @@ def _spring_energy(U, Fs, kappa, z0):
 
 @pytest.mark.parametrize("seed", range(40))
 def test_kkt_conditions_hold_to_round_off_on_random_problems(seed):
-    R, b, Fs, N, h, kappa, z0 = _problem(seed)
+    R, b, Fs, N, h, kappa, z0, _, _ = _problem(seed)
     sol = solve_springs_in_contact(R, b, Fs, N, h, stiffness=kappa, previous=z0)
     res = kkt_residuals(R, b, Fs, N, h, sol, stiffness=kappa, previous=z0)
     assert max(res.values()) < 1e-9, res
@@ -76,6 +77,41 @@ def test_kkt_conditions_hold_to_round_off_on_random_problems(seed):
         V = sol.U + 1e-3 * rng.normal(size=b.size)
         if np.all(N @ V >= h):
             assert f(sol.U) <= f(V) + 1e-9 * max(1.0, abs(f(sol.U)))
+
+
+@pytest.mark.parametrize("seed", range(25))
+def test_coulomb_friction_at_the_contacts_holds_its_conditions_to_round_off(seed):
+    """μ = 0.05 (the paper's μ_f) at every pair, a prescribed slip: stationarity with the
+    friction forces, the cone, no slip below the limit, μλ against the slip above it;
+    the springs as before."""
+    R, b, Fs, N, h, kappa, z0, T, slip = _problem(seed)
+    kw = dict(stiffness=kappa, previous=z0, friction=0.05, T=T, slip=slip)
+    sol = solve_springs_in_contact(R, b, Fs, N, h, **kw, max_fixed_point=2000)
+    res = kkt_residuals(R, b, Fs, N, h, sol, **kw)
+    assert max(res.values()) < 1e-9, res
+    assert np.all(np.abs(sol.friction_force) <= 0.05 * sol.contact_force * (1 + 1e-9) + 1e-300)
+    # μ = 0 is the frictionless solution
+    f0 = solve_springs_in_contact(R, b, Fs, N, h, stiffness=kappa, previous=z0, friction=0.0, T=T, slip=slip)
+    ref = solve_springs_in_contact(R, b, Fs, N, h, stiffness=kappa, previous=z0)
+    np.testing.assert_array_equal(f0.U, ref.U)
+    assert not f0.friction_force.any()
+
+
+def test_a_fibre_pressed_on_a_fixed_one_and_pulled_along_it_sticks_or_slides_at_mu_lambda():
+    """Normal push P, tangential pull Q, μ: |Q| < μP sticks (no motion, friction = −Q);
+    |Q| > μP slides at (|Q| − μP)/r."""
+    r, P, mu = 2.0, 1.0, 0.3
+    N, T = np.array([[1.0, 0.0]]), np.array([[0.0, 1.0]])  # the fixed fibre at −x of it: ν = +x, τ = +y
+    for Qp in (0.2, 0.5):
+        b = np.array([P, -Qp])  # melt force −b: −P in x (into the contact), +Q in y
+        sol = solve_springs_in_contact(np.eye(2) * r, b, 0.0, N, [0.0], friction=mu, T=T)
+        assert sol.contact_force[0] == pytest.approx(P, rel=1e-13)
+        if Qp < mu * P:
+            np.testing.assert_allclose(sol.U, 0.0, atol=1e-15)
+            assert sol.friction_force[0] == pytest.approx(-Qp, rel=1e-13)  # along −y, against the pull
+        else:
+            assert sol.U[1] == pytest.approx((Qp - mu * P) / r, rel=1e-13)
+            assert sol.friction_force[0] == pytest.approx(-mu * P, rel=1e-13)
 
 
 def test_two_fibres_pushed_together_carry_the_push_and_do_not_approach():
@@ -145,6 +181,10 @@ def test_infeasible_and_bad_input_are_refused():
         ContactStep([[(6, 0)], (13, 0), (13, 1)], np.ones(14), 10.0, 10.0, [13], -0.01, 0.5)
     with pytest.raises(InputError, match="margin"):
         ContactStep([[(6, 0)], (13, 0), (13, 1)], np.ones(14), 10.0, 10.0, [13], 0.01, -0.5)
+    with pytest.raises(InputError, match="friction"):
+        ContactStep([[(6, 0)], (13, 0), (13, 1)], np.ones(14), 10.0, 10.0, [13], 0.01, 0.5, -0.1)
+    with pytest.raises(InputError, match="tangential rows"):
+        solve_springs_in_contact(np.eye(2), [0.0, 0.0], 0.0, np.ones((1, 2)), [0.0], friction=0.1)
     with pytest.raises(InputError, match="contact must be"):
         RVEPath(RVESetup(seed=0), contact="yes")
     with pytest.raises(InputError, match="contact_margin"):
@@ -196,7 +236,7 @@ def test_a_constraint_row_is_the_linearised_gap_after_the_step():
             V[k, d] = c[1 + j]
         return V
 
-    N, h, nu, presc = cs.rows(X, g, lab, alpha, beta, velocities(np.r_[c0, np.zeros(4)]))
+    N, h, nu, presc, T, slip = cs.rows(X, g, lab, alpha, beta, velocities(np.r_[c0, np.zeros(4)]))
     assert presc[[tuple(x) for x in lab].index((0, 1))]  # two South fibres
     assert presc[[tuple(x) for x in lab].index((0, 4))]  # a South and the North one
     for _ in range(5):
@@ -205,6 +245,11 @@ def test_a_constraint_row_is_the_linearised_gap_after_the_step():
         lin = np.array([g[k] + nu[k] @ (D[q] - (D[p] if q >= 0 else 0.0)) if q >= 0 else g[k] + nu[k] @ D[p]
                         for k, (p, q) in enumerate(lab)]) - 0.01
         np.testing.assert_allclose(alpha * (N @ U - h), lin, rtol=0, atol=1e-13)
+        # the tangential rows: the pair's slip rate τ·(V_q − V_p), none for a side
+        V = velocities(np.r_[c0, U])
+        tau = tangents(nu)
+        rate = np.array([tau[k] @ (V[q] - V[p]) if q >= 0 else 0.0 for k, (p, q) in enumerate(lab)])
+        np.testing.assert_allclose(T @ U + slip, rate, rtol=0, atol=1e-13)
 
 
 def test_the_path_at_the_slowest_rate_reaches_5_percent_in_contact(tmp_path):
