@@ -3,6 +3,7 @@ rates, coarse mesh, 0 → 5 % (micro.rve_path), beside the fixed-packing quasi-s
 transient (elastic springs) analyses on the same mesh.
 
     .venv/bin/python bench/rve_path.py [--rates 0.01 1] [--seed 0] [--mesh coarse] [--no-contact]
+                                       [--contact-friction 0.05]
     .venv/bin/mpiexec -n 2 .venv/bin/python bench/rve_path.py     # the rates split over the ranks
 
 Fibre contact at the clearance is on (``RVEPath(contact=True)``); ``--no-contact`` runs
@@ -36,6 +37,7 @@ p.add_argument("--seed", type=int, default=0)
 p.add_argument("--mesh", default="coarse")
 p.add_argument("--steps", type=int, default=20, help="time steps of the fixed-packing transient")
 p.add_argument("--no-contact", action="store_true", help="the path without fibre contact (ClearanceError)")
+p.add_argument("--contact-friction", type=float, default=0.0, help="μ, Coulomb friction at fibre contacts")
 args = p.parse_args()
 world = MPI.COMM_WORLD
 say = print if world.rank == 0 else (lambda *a, **k: None)
@@ -60,7 +62,8 @@ def summary(res) -> dict:
 mine = rates[world.rank::world.size]
 t0 = time.perf_counter()
 setup = RVESetup(seed=args.seed)
-model = RVEPath(setup, law="maxwell", mesh=args.mesh, contact=not args.no_contact, comm=MPI.COMM_SELF)
+model = RVEPath(setup, law="maxwell", mesh=args.mesh, contact=not args.no_contact,
+                contact_friction=args.contact_friction, comm=MPI.COMM_SELF)
 done, failed = [], []
 for rate in mine:  # a rate whose gaps would close below d_cl and that contact did not hold: recorded, skipped
     try:
@@ -118,7 +121,8 @@ if world.rank == 0:
     figures = {"wall_s": wall_path, "wall_per_rank_s": walls, "wall_fixed_packing_s": wall_fixed,
                "peak_rss_mb": peak_rss_mb(), "ranks": world.size, "seed": args.seed, "mesh": args.mesh,
                "dofs": end.mesh.get("dofs"), "rates": rates.tolist(), "per_rate": per_rate,
-               "contact": not args.no_contact, "rates_not_run": failed, "steps_total": tot_steps,
+               "contact": not args.no_contact, "contact_friction": args.contact_friction, "rates_not_run": failed,
+               "steps_total": tot_steps,
                "pairs_in_contact": [dict(rate_1_per_s=d["rate"], **c) for d in per_rate for c in d["contacts"]],
                "step_cost_over_assembly_lu": {"median": float(np.median(ratios)), "max": float(ratios.max()),
                                               "all_steps_with_remeshes": tot_wall / tot_fact},

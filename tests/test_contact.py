@@ -277,6 +277,22 @@ def test_the_path_at_the_slowest_rate_reaches_5_percent_in_contact(tmp_path):
     assert back.info[0]["contacts"] == res.info[0]["contacts"]
 
 
+def test_friction_at_a_contact_on_the_path_keeps_the_balance():
+    """The tight pair (24, 40) held at d_cl with μ = 0.05: every free fibre's melt + spring
+    + contact (normal and friction) forces balance, and every gap stays ≥ d_cl."""
+    base = rve_cell(0)
+    tight = PeriodicCell(base.Lx, base.Ly, base.fibres, base.periodic, clearance=0.999 * base.min_gap()[0])
+    m = RVEPath(RVESetup(cell=tight, strain=2e-3), law="maxwell", mesh="coarse", min_steps=3, max_steps=3,
+                gap_fraction=0.99, contact=True, contact_friction=0.05, comm=COMM)
+    try:
+        p = m.path(1.0, show_progress=False)
+    finally:
+        m.close()
+    s = p["steps"]
+    assert np.all(s["n_contacts"] >= 1) and np.all(s["balance"] <= 1e-8), s["balance"]
+    assert np.all(s["min_gap"] >= tight.clearance * (1 - 1e-6))
+
+
 _MPI_CODE = """
 import json
 import numpy as np
