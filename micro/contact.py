@@ -37,6 +37,14 @@ problem above with Tresca thresholds μλ̄ (one more box-bounded dual variable 
 solved exactly), the passes end when λ repeats to round-off, and the primal re-solve then
 imposes f_t = ±μλ on the sliding pairs and zero slip on the sticking ones exactly.
 
+Limits: the active-set method has no anti-cycling rule (a degenerate problem that cycles
+ends in a :class:`~micro.errors.RunError` after 20 (n + m + 5) iterations; none seen on
+the random tests); with linearly dependent touching pairs (more pairs than a fibre's
+motions can hold apart independently) the contact forces are not unique, the dual's are
+kept and the primal re-solve is skipped; Coulomb's fixed point is not a contraction in
+general (it settles at μ = 0.05 on every random test problem, fails on one in 25 at
+μ = 0.3), and a :class:`~micro.errors.RunError` says so when it does not settle.
+
 Units: µm/s, µN per µm, µN per µm per µm/s.
 """
 
