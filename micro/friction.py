@@ -149,6 +149,27 @@ def solve_threshold_springs(R, b, F_s, *, stiffness=None, previous=None, rtol: f
     z0 = np.zeros(n) if previous is None else np.broadcast_to(np.asarray(previous, dtype=float), (n,)).copy()
     if np.any(~np.isfinite(z0)) or np.any(np.abs(z0) > Fs * (1 + 1e-9) + 1e-300):
         raise ValueError("previous spring forces must be finite and within ±F_s")
+    free = Fs == 0
+    if free.any() and not free.all():
+        # The unknowns without a spring are unconstrained: they are eliminated exactly
+        # (the Schur complement of their block), so that the dual's box holds real
+        # springs only. BVLS given boxes of zero width beside real ones can stop at a
+        # wrong state (41 of 200 random mixed problems before this; tests/test_friction.py).
+        f, s = np.nonzero(free)[0], np.nonzero(~free)[0]
+        cf = cho_factor(Rs[np.ix_(f, f)], lower=True)
+        X = cho_solve(cf, np.column_stack([Rs[np.ix_(f, s)], b[f]]))  # R_ff⁻¹ [R_fs, b_f]
+        R_red = Rs[np.ix_(s, s)] - Rs[np.ix_(s, f)] @ X[:, :-1]
+        b_red = b[s] - Rs[np.ix_(s, f)] @ X[:, -1]
+        sub = solve_threshold_springs(0.5 * (R_red + R_red.T), b_red, Fs[s], stiffness=kappa[s], previous=z0[s],
+                                      rtol=rtol)
+        U = np.zeros(n)
+        U[s] = sub.U
+        U[f] = -(X[:, -1] + X[:, :-1] @ sub.U)  # R_ff U_f + R_fs U_s + b_f = 0
+        spring = np.zeros(n)
+        spring[s] = sub.spring_force
+        sliding = np.zeros(n, dtype=bool)
+        sliding[s] = sub.sliding
+        return SpringSolution(U, spring, sliding, sub.status)
     elastic = np.isfinite(kappa) & (Fs > 0)
     A_ls, y_ls = Linv, -Linv @ b
     if elastic.any():

@@ -40,6 +40,40 @@ def test_threshold_springs_satisfy_the_kkt_conditions_exactly(seed):
         assert f(U) <= f(U + 1e-3 * rng.normal(size=n)) + 1e-12
 
 
+@pytest.mark.parametrize("elastic", [False, True])
+def test_unknowns_without_a_spring_beside_springs_satisfy_the_kkt_conditions(elastic):
+    """F_s = 0 on some unknowns (e.g. a free rotation beside x and y springs): the
+    balance and the stick/slip conditions hold on every problem (the dual's boxes of zero
+    width made BVLS stop at a wrong state on about one problem in five)."""
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for _ in range(60):
+        n = int(rng.integers(3, 12))
+        R = _random_spd(n, rng, cond=1e2)
+        b = rng.normal(size=n)
+        Fs = np.abs(rng.normal(size=n)) * 0.5
+        Fs[rng.random(n) < 0.3] = 0.0
+        Fs[0], Fs[-1] = 0.0, 0.7  # mixed, always
+        kappa = np.where(Fs > 0, rng.uniform(0.5, 5.0, size=n), np.inf) if elastic else None
+        z0 = np.clip(rng.normal(scale=0.2, size=n), -Fs, Fs) if elastic else None
+        sol = solve_threshold_springs(R, b, Fs, stiffness=kappa, previous=z0)
+        U, S = sol.U, sol.spring_force
+        scale = max(np.abs(b).max(), Fs.max())
+        worst = max(worst, np.abs(-(R @ U + b) + S).max() / scale)  # balance
+        np.testing.assert_array_equal(S[Fs == 0], 0.0)
+        assert np.all(np.abs(S) <= Fs * (1 + 1e-12))
+        moving = (np.abs(U) > 1e-12 * max(np.abs(U).max(), 1e-300)) & (Fs > 0)
+        slid = moving & sol.sliding
+        np.testing.assert_allclose(np.abs(S[slid]), Fs[slid], rtol=1e-10)
+        assert np.all(np.sign(S[slid]) == -np.sign(U[slid]))  # the spring opposes the motion
+        if not elastic:  # rigid-plastic: a moving unknown with a spring slides at F_s
+            assert np.all(sol.sliding[moving])
+        else:  # elastic below F_s: its force is z0 + κU
+            el = (Fs > 0) & ~sol.sliding
+            np.testing.assert_allclose(-S[el], z0[el] + kappa[el] * U[el], atol=1e-10 * scale)
+    assert worst < 1e-9, f"largest balance residual {worst:.3g} of the forces"
+
+
 def test_matches_an_independent_optimiser():
     rng = np.random.default_rng(42)
     n = 8
