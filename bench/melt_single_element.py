@@ -11,8 +11,8 @@ Writes bench/results/melt_single_element[_np2].json.
 
 import time
 
+from _common import finish, machine, peak_rss_mb  # first: micro sets one BLAS thread per MPI rank before numpy loads
 import numpy as np
-from _common import finish, machine, peak_rss_mb
 
 from micro.fe import MPI, versions
 from micro.calibration import peek_380C

@@ -430,8 +430,18 @@ def rve_path_section() -> list[str]:
           f"{sc['median']:.2f} × one assembly + LU of its mesh (median; max {sc['max']:.2f}; "
           f"{sc['all_steps_with_remeshes']:.2f} over all steps with the remeshes; target ≤ "
           f"{rp['targets']['step_cost_over_assembly_lu']:g} ×).", "",
-          "| rate (1/s) | steps | remeshes | wall (s) |", "|---|---|---|---|"]
-    L += [f"| {x['rate']:.3g} | {x['steps']} | {x['remeshes']} | {x['wall_s']:.1f} |" for x in rp["per_rate"]]
+          "| rate (1/s) | steps | remeshes | pairs in contact (from γ; force at 5 %, µN/µm) | contacts' share of τ "
+          "(Pa) | wall (s) |", "|---|---|---|---|---|---|"]
+    for x in rp["per_rate"]:
+        pairs = "; ".join(f"{c['pair'][0]}–{c['pair'][1]} (from {c['from_gamma']:.3g}; {c['force_end']:.3g})"
+                          for c in x.get("contacts", [])) or "–"
+        share = f"{x['tau_contact_end']:.3g}" if x.get("contacts") else "–"
+        L.append(f"| {x['rate']:.3g} | {x['steps']} | {x['remeshes']} | {pairs} | {share} | {x['wall_s']:.1f} |")
+    if rp.get("contact"):
+        L += ["", "Contact at the clearance is on (`micro.contact`: an exact bounded QP for the springs and the "
+              "non-penetration constraints, KKT residuals checked): a pair whose gap would close below d_cl is held "
+              "at d_cl instead of stopping the path" + (", with Coulomb friction at the contacts" if
+                                                         rp.get("contact_friction") else ", frictionless") + "."]
     return L
 
 

@@ -21,8 +21,8 @@ import sys
 import time
 from pathlib import Path
 
+from _common import RESULTS, finish, machine, peak_rss_mb, write_json  # first: micro sets one BLAS thread per MPI rank before numpy loads
 import numpy as np
-from _common import RESULTS, finish, machine, peak_rss_mb, write_json
 
 PACKAGE_DATA = Path(__file__).resolve().parents[1] / "macro" / "data" / "rve_mesh_errors.json"
 

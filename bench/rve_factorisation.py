@@ -15,8 +15,8 @@ Writes bench/results/rve_factorisation[_preset][_npN].json.
 import argparse
 import time
 
+from _common import finish, machine, peak_rss_mb  # first: micro sets one BLAS thread per MPI rank before numpy loads
 import numpy as np
-from _common import finish, machine, peak_rss_mb
 
 from micro.fe import MPI, PETSc, versions
 from micro.fibre_flow import FibreFlowSolver

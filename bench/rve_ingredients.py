@@ -42,8 +42,8 @@ import math
 import time
 from dataclasses import replace
 
+from _common import finish, machine, peak_rss_mb  # first: micro sets one BLAS thread per MPI rank before numpy loads
 import numpy as np
-from _common import finish, machine, peak_rss_mb
 
 from micro.fe import MPI, versions
 from micro.melt import Newtonian

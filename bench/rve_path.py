@@ -21,8 +21,8 @@ import argparse
 import math
 import time
 
+from _common import finish, machine, peak_rss_mb  # first: micro sets one BLAS thread per MPI rank before numpy loads
 import numpy as np
-from _common import finish, machine, peak_rss_mb
 
 from micro.fe import MPI, versions
 from micro.rates import PAPER_RATES, merge_rates

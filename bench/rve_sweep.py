@@ -19,8 +19,8 @@ example's plots read.
 import argparse
 import time
 
+from _common import RESULTS, finish, machine, peak_rss_mb  # first: micro sets one BLAS thread per MPI rank before numpy loads
 import numpy as np
-from _common import RESULTS, finish, machine, peak_rss_mb
 
 from micro.fe import MPI, versions
 from micro.rve import DEFAULT_RATES, RVEModel, RVESetup, run_arrangements

@@ -148,3 +148,25 @@ def test_arrangements_split_over_rank_groups_give_the_serial_table(tmp_path, mpi
     a, b = RheologyTable.load(tmp_path / "t1.h5"), RheologyTable.load(tmp_path / "t2.h5")
     for k in a.ARRAYS:
         np.testing.assert_allclose(getattr(b, k), getattr(a, k), rtol=1e-9, err_msg=k)
+
+
+@pytest.mark.parametrize("local, preset, expected", [("2", None, "1"), ("2", "3", "3"), ("1", None, None),
+                                                     (None, None, None)])
+def test_one_blas_thread_per_rank_under_mpiexec(local, preset, expected):
+    """Several ranks on a node: one BLAS/OpenMP thread each (their threads fought for the
+    cores, 4 × slower on 2 ranks), unless the user chose; serial runs are left alone.
+    Importing macro sets it too (it imports micro first)."""
+    import os
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("MPI_LOCALNRANKS", "OMPI_COMM_WORLD_LOCAL_SIZE", "MV2_COMM_WORLD_LOCAL_SIZE",
+                        "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    if local is not None:
+        env["MPI_LOCALNRANKS"] = local
+    if preset is not None:
+        env["OPENBLAS_NUM_THREADS"] = preset
+    for mod in ("micro", "macro"):
+        out = subprocess.run([sys.executable, "-c", f"import {mod}, os; print(os.environ.get('OPENBLAS_NUM_THREADS'))"],
+                             env=env, capture_output=True, text=True, cwd=ROOT, check=True).stdout.strip()
+        assert out == str(expected), (mod, out)
