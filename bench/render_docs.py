@@ -429,7 +429,12 @@ def rve_path_section() -> list[str]:
           f"(target ≤ {rp['targets']['wall_s']:.0f} s), {rp['steps_total']} steps; a step without remeshing costs "
           f"{sc['median']:.2f} × one assembly + LU of its mesh (median; max {sc['max']:.2f}; "
           f"{sc['all_steps_with_remeshes']:.2f} over all steps with the remeshes; target ≤ "
-          f"{rp['targets']['step_cost_over_assembly_lu']:g} ×).", "",
+          f"{rp['targets']['step_cost_over_assembly_lu']:g} ×)."
+          + (f" The steps refactorise with MUMPS's analysis kept; against a fresh assembly + LU (analysis and "
+             f"factorisation) of the initial mesh, {rp['floor_fresh_assembly_lu_s']:.2f} s as `bench/rve_sweep.py` "
+             f"measures its floor, a step costs {rp['step_cost_over_fresh_assembly_lu']['median']:.2f} × (median; "
+             f"max {rp['step_cost_over_fresh_assembly_lu']['max']:.2f})." if "floor_fresh_assembly_lu_s" in rp
+             else ""), "",
           "| rate (1/s) | steps | remeshes | pairs in contact (from γ; force at 5 %, µN/µm) | contacts' share of τ "
           "(Pa) | wall (s) |", "|---|---|---|---|---|---|"]
     for x in rp["per_rate"]:

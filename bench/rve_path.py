@@ -24,7 +24,7 @@ import time
 from _common import finish, machine, peak_rss_mb  # first: micro sets one BLAS thread per MPI rank before numpy loads
 import numpy as np
 
-from micro.fe import MPI, versions
+from micro.fe import MPI, direct_solver, versions
 from micro.rates import PAPER_RATES, merge_rates
 from micro.rve import RVEModel
 from micro.rve_path import ClearanceError, RVEPath, RVEPathResult
@@ -95,6 +95,7 @@ if world.rank == 0:
         keep = ~s["remeshed"]
         ratios.append(s["wall_s"][keep] / s["factorise_s"][keep])
     ratios = np.concatenate(ratios)
+    step_walls = np.concatenate([r.steps["wall_s"][~r.steps["remeshed"]] for r in parts])
     tot_steps = sum(d["steps"] for d in per_rate)
     tot_fact = sum(float(r.steps["factorise_s"].sum()) for r in parts)
     tot_wall = sum(float(r.steps["wall_s"].sum()) for r in parts)
@@ -112,6 +113,17 @@ if world.rank == 0:
     fixed = RVEModel(setup, law="maxwell", mesh=args.mesh, comm=MPI.COMM_SELF)
     qs = fixed.run(end.gamma_dot, show_progress=False)  # the rates the path reached 5 % at
     tr = fixed.run(end.gamma_dot, analysis="transient", n_steps=args.steps, show_progress=False)
+    # the floor as bench/rve_sweep.py measures it: one assembly + LU (analysis and
+    # factorisation, a fresh solver) of the initial mesh's reduced Stokes system; the
+    # path's steps refactorise with the analysis kept, so their own factorise_s is less
+    fs = fixed._solver
+    t_f = time.perf_counter()
+    fs._factorise(fs.forms.J)
+    ksp = direct_solver(MPI.COMM_SELF, "floor_")
+    ksp.setOperators(fs._Ar)
+    ksp.setUp()
+    t_floor = time.perf_counter() - t_f
+    ksp.destroy()
     fixed.close()
     wall_fixed = time.perf_counter() - t1
     rows = {"path": summary(end), "fixed_quasi_steady": summary(qs), f"fixed_transient_{args.steps}_steps": summary(tr)}
@@ -126,6 +138,9 @@ if world.rank == 0:
                "pairs_in_contact": [dict(rate_1_per_s=d["rate"], **c) for d in per_rate for c in d["contacts"]],
                "step_cost_over_assembly_lu": {"median": float(np.median(ratios)), "max": float(ratios.max()),
                                               "all_steps_with_remeshes": tot_wall / tot_fact},
+               "floor_fresh_assembly_lu_s": t_floor,
+               "step_cost_over_fresh_assembly_lu": {"median": float(np.median(step_walls)) / t_floor,
+                                                    "max": float(step_walls.max()) / t_floor},
                "targets": {"wall_s": 180.0, "step_cost_over_assembly_lu": 2.0},
                "controls": parts[0].controls, "analyses": rows,
                "paper": {"rate_y_max_1_per_s": 4.0, "f_move_at_0.5": 0.63},
