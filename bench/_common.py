@@ -14,10 +14,13 @@ RESULTS = Path(__file__).resolve().parent / "results"
 
 
 def peak_rss_mb() -> float:
-    """Peak resident memory of this process plus its waited-for children, MB."""
+    """Peak resident memory of this process, MB, or of a waited-for child if that was
+    larger. Not their sum: a child forked late (a compiler started for DOLFINx's forms)
+    reports the parent's pages it shares as its own, and the sum counted a 11 GB run as
+    21.8 GB (``bench/rve_path.py --mesh paper``; ``/usr/bin/time`` said 11.1 GB)."""
     own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return (own + kids) / 1024.0
+    return max(own, kids) / 1024.0
 
 
 def finish(name: str, figures: dict, *, rank: int = 0) -> dict:

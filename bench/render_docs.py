@@ -443,6 +443,20 @@ def rve_path_section() -> list[str]:
                           for c in x.get("contacts", [])) or "–"
         share = f"{x['tau_contact_end']:.3g}" if x.get("contacts") else "–"
         L.append(f"| {x['rate']:.3g} | {x['steps']} | {x['remeshes']} | {pairs} | {share} | {x['wall_s']:.1f} |")
+    pp = load("rve_path_paper_1_rates")
+    if pp and pp.get("table_cost_estimate"):
+        e = pp["table_cost_estimate"]
+        x = pp["per_rate"][0]
+        L += ["", f"At the paper mesh (`.venv/bin/python bench/rve_path.py --mesh paper --rates {x['rate']:g}` → "
+              f"`bench/results/rve_path_paper_1_rates.json`, {pp['dofs']} dofs, 1 rank): {x['steps']} steps and "
+              f"{x['remeshes']} remesh to 5 % at {x['rate']:g} 1/s in {x['wall_s']:.0f} s, {e['per_step_s']:.1f} s a "
+              f"step, peak memory {pp['peak_rss_mb'] / 1024:.1f} GB (the path's first mesh kept beside the remeshed "
+              "one, and the fixed-packing model of the comparison, in one process; the target ≤ 8 GB is for the "
+              "mesh split over 2 ranks, which this benchmark does not do: it splits the rates). With the coarse "
+              f"run's {e['steps_per_arrangement_coarse']} steps and {e['remeshes_per_arrangement_coarse']} remeshes "
+              f"per arrangement, the five-arrangement table at the paper mesh would take ≈ "
+              f"{e['table_s_one_rank'] / 3600:.1f} h on one rank (an estimate; the paper: 1-90 h per rate on 96 "
+              "cores)."]
     if rp.get("contact"):
         L += ["", "Contact at the clearance is on (`micro.contact`: an exact bounded QP for the springs and the "
               "non-penetration constraints, KKT residuals checked): a pair whose gap would close below d_cl is held "

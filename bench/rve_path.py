@@ -18,10 +18,11 @@ rank). Last line: the JSON of CONVENTIONS.md, also in bench/results/rve_path.jso
 """
 
 import argparse
+import json
 import math
 import time
 
-from _common import finish, machine, peak_rss_mb  # first: micro sets one BLAS thread per MPI rank before numpy loads
+from _common import RESULTS, finish, machine, peak_rss_mb  # first: micro sets one BLAS thread per MPI rank before numpy loads
 import numpy as np
 
 from micro.fe import MPI, direct_solver, versions
@@ -45,7 +46,11 @@ rates = np.sort(np.asarray(args.rates, dtype=float))
 
 
 def summary(res) -> dict:
-    """The table's numbers of one analysis (one arrangement)."""
+    """The table's numbers of one analysis (one arrangement); with one rate only its
+    per-rate values (a table needs two rates)."""
+    per_rate = {"f_move": res.f_move.tolist(), "tau_RVE_Pa": res.tau_RVE.tolist(), "R_f": res.R_f.tolist()}
+    if res.gamma_dot.size < 2:
+        return per_rate
     t = RheologyTable.from_results([res])
     g = t.gamma_dot
     ry = t.rate_y_max
@@ -55,7 +60,7 @@ def summary(res) -> dict:
     at = {f"{x:g}": float(res.f_move[int(np.argmin(abs(np.log(g / x))))]) for x in (0.01, 0.5, 4.0)}
     return {"rate_y_max_1_per_s": ry, "tau_y_max_Pa": t.tau_y_max, "melt_share_of_tau_y_max": share,
             "f_move_at": at, "last_movers": {"rate_1_per_s": last_rate, "fibres": [k for k, v in order if v == last_rate]},
-            "f_move": res.f_move.tolist(), "tau_RVE_Pa": res.tau_RVE.tolist(), "R_f": res.R_f.tolist()}
+            **per_rate}
 
 
 # the rates over the ranks: each rank its own path model, largest step counts spread
@@ -127,7 +132,21 @@ if world.rank == 0:
     fixed.close()
     wall_fixed = time.perf_counter() - t1
     rows = {"path": summary(end), "fixed_quasi_steady": summary(qs), f"fixed_transient_{args.steps}_steps": summary(tr)}
-    for name, r in rows.items():
+    coarse = RESULTS / "rve_path.json"
+    estimate = None
+    if args.mesh != "coarse" and coarse.exists():  # the table's cost at this mesh, from the coarse run's steps
+        c = json.loads(coarse.read_text())
+        per_step = float(np.median(step_walls))
+        remesh_s = float(np.median([d["wall_s"] for d in per_rate])) - per_step * np.median([d["steps"] for d in
+                                                                                           per_rate])
+        n_remesh = sum(d["remeshes"] for d in c["per_rate"])
+        estimate = {"per_step_s": per_step, "steps_per_arrangement_coarse": c["steps_total"],
+                    "remeshes_per_arrangement_coarse": n_remesh, "arrangements": 5,
+                    "table_s_one_rank": 5 * (c["steps_total"] * per_step + n_remesh * max(remesh_s, 0.0)),
+                    "note": "the coarse run's step and remesh counts with this mesh's step cost; one rank"}
+        say(f"estimated five-arrangement table at the {args.mesh} mesh: {estimate['table_s_one_rank'] / 3600:.2f} h "
+            f"on one rank ({c['steps_total']} steps and {n_remesh} remeshes per arrangement at {per_step:.1f} s a step)")
+    for name, r in rows.items() if all("rate_y_max_1_per_s" in r for r in rows.values()) else ():
         say(f"{name:>26}: γ̇3 {r['rate_y_max_1_per_s']:.3g} 1/s, τ_y,max {r['tau_y_max_Pa']:.4g} Pa, melt share "
             f"{r['melt_share_of_tau_y_max']:.3f}, f_move {r['f_move_at']}, last movers {r['last_movers']}")
     figures = {"wall_s": wall_path, "wall_per_rank_s": walls, "wall_fixed_packing_s": wall_fixed,
@@ -142,7 +161,10 @@ if world.rank == 0:
                "step_cost_over_fresh_assembly_lu": {"median": float(np.median(step_walls)) / t_floor,
                                                     "max": float(step_walls.max()) / t_floor},
                "targets": {"wall_s": 180.0, "step_cost_over_assembly_lu": 2.0},
-               "controls": parts[0].controls, "analyses": rows,
+               "controls": parts[0].controls, "analyses": rows, "table_cost_estimate": estimate,
                "paper": {"rate_y_max_1_per_s": 4.0, "f_move_at_0.5": 0.63},
                "machine": machine(), "versions": versions()}
-    finish("rve_path", figures)
+    # the default run (coarse mesh, the paper's rates) is the one the docs render; any other
+    # writes beside it, named by its mesh and its number of rates
+    full = args.mesh == "coarse" and np.array_equal(np.sort(rates), np.sort(np.asarray(PAPER_RATES)))
+    finish("rve_path" if full else f"rve_path_{args.mesh}_{rates.size}_rates", figures)
