@@ -112,6 +112,8 @@ def main() -> int:
     ap.add_argument("--out", default="compare_results")
     args = ap.parse_args()
     rerun = Path(args.rerun).resolve() if args.rerun else None
+    if rerun is not None and not (rerun / "bench" / "results").is_dir():
+        ap.error(f"--rerun {args.rerun}: no bench/results folder there (a checkout of {args.base} is needed)")
     t0 = time.perf_counter()
     files = {}
     for p in sorted(RESULTS.rglob("*")):
