@@ -218,6 +218,14 @@ class FibreFlowSolver:
         self.G = np.zeros((2, 2))
         self._key = None
 
+    def release_factorisation(self) -> None:
+        """Free the direct solver's factors (MUMPS's memory, most of a large mesh's
+        footprint) while the solver is not in use, e.g. while a path works on another
+        mesh; the next solve factorises again (the ordering options are set again)."""
+        self._ksp.reset()
+        self._ordered = False
+        self._key = None
+
     def geometry_changed(self) -> None:
         """The mesh has moved (an ALE step): the next solve assembles and factorises
         the matrix again instead of reusing the factorisation."""

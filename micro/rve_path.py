@@ -217,8 +217,9 @@ class RVEPath:
         if lo < q or hi > 1.0 / q:
             if m is not self._mesh0:
                 m.destroy()
-            else:
+            else:  # kept for the next rate's start, without its factors meanwhile (memory)
                 m.motion.restore()
+                m.solver.release_factorisation()
             m = self._remesh(X)
             return m, True, (1.0, 1.0)
         m.motion.move_to(shift, D)

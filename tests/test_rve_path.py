@@ -220,3 +220,21 @@ def test_bad_input_is_refused(newt):
         RVEPath(RVESetup(seed=0), gap_fraction=1.5)
     with pytest.raises(InputError, match="variant"):
         newt.variant(seed=3)
+
+
+def test_the_first_mesh_frees_its_factors_while_a_remeshed_one_works_and_solves_the_same_after():
+    """A path that remeshes frees the first mesh's factorisation (memory: the first mesh
+    is kept for the next rate's start); the next path on it factorises again and gives
+    the same numbers, to round-off."""
+    m = RVEPath(RVESetup(seed=0, springs=False, strain=2e-3), law=NEWT, mesh="coarse", remesh_area_ratio=0.995,
+                min_steps=4, max_steps=4, comm=COMM)
+    try:
+        a = m.path(1.0, show_progress=False)
+        assert a["remeshes"] >= 1
+        assert m._mesh0.solver._key is None  # released: the next solve factorises again
+        b = m.path(1.0, show_progress=False)
+    finally:
+        m.close()
+    assert b["remeshes"] == a["remeshes"]
+    np.testing.assert_allclose(b["steps"]["tau_RVE"], a["steps"]["tau_RVE"], rtol=1e-10)
+    np.testing.assert_allclose(b["state"]["X"], a["state"]["X"], rtol=0, atol=1e-12 * np.abs(a["state"]["X"]).max())
