@@ -389,6 +389,7 @@ def rve() -> str:
                   "![error against run time](rve_convergence.png)", ""]
     L += rve_ingredients_section()
     L += rve_path_section()
+    L += rve_path_ingredients_section()
     return "\n".join(L)
 
 
@@ -462,6 +463,56 @@ def rve_path_section() -> list[str]:
               "non-penetration constraints, KKT residuals checked): a pair whose gap would close below d_cl is held "
               "at d_cl instead of stopping the path" + (", with Coulomb friction at the contacts" if
                                                          rp.get("contact_friction") else ", frictionless") + "."]
+    return L
+
+
+def rve_path_ingredients_section() -> list[str]:
+    """The path rows of which ingredient does what (issue 15, item 6), from
+    bench/results/rve_path_ingredients.json."""
+    ing = load("rve_path_ingredients")
+    if ing is None or not ing.get("rows"):
+        return []
+    cmd = next(iter(ing["rows"].values()))["command"]
+    L = ["", "## Which ingredient does what along the path", "",
+         f"`{cmd}` → `bench/results/rve_path_ingredients.json`: seeds {', '.join(map(str, ing['seeds']))}, "
+         f"`{ing['mesh']}` mesh, the paper's 15 rates, the path with contact at d_cl (frictionless unless the row "
+         "says otherwise) beside the fixed packing on the same mesh. \"rigid-plastic\": the springs' elastic travel "
+         f"{ing['rigid_travel_um']:g} µm; \"close pairs start in contact\": every pair closer than "
+         f"{ing['touch_um']:g} µm brought to d_cl before the path (pairs per seed: "
+         + ", ".join(f"{k}: {len(v)}" for k, v in ing["touched_pairs"].items()) + "). Nothing is fitted. The paper: "
+         "γ̇3 ≈ 4 1/s, f_move ≈ 0.25 / 0.63 / 0.955 at 0.01 / 0.5 / 4 1/s, η_RVE/η_PEEK ≈ 10.", "",
+         "| row | γ̇3 (1/s) | τ_y,max (kPa) | melt's share | f_move 0.01 / 0.5 / 4 | last movers (seed: rate, fibres) "
+         "| η/η_PEEK at 10 / 100 1/s | pair-rates in contact | wall (s) |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, r in ing["rows"].items():
+        fm = r["f_move_at"]
+        last = "; ".join(f"{x['seed']}: " + (f"{x['rate_1_per_s']:.3g}, {', '.join(map(str, x['fibres']))}"
+                                              if x["rate_1_per_s"] is not None else "some never (to 1000)")
+                         for x in r["last_movers"])
+        ev = r["eta_over_eta_PEEK_at"]
+        pairs = len(ing.get("pairs_in_contact", {}).get(name, [])) if r["analysis"] == "path" else "–"
+        wall = sum(ing["wall_s"].get(name, ing["wall_s"].get("fixed", [0.0])))
+        L.append(f"| {name} | {r['rate_y_max_1_per_s']:.3g} | {r['tau_y_max_Pa'] / 1e3:.3g} | "
+                 f"{r['melt_share_of_tau_y_max']:.3f} | {fm['0.01']:.3f} / {fm['0.5']:.3f} / {fm['4']:.3f} | {last} | "
+                 f"{ev['10']:.1f} / {ev['100']:.1f} | {pairs} | {wall:.0f} |")
+    failed = {k: v for k, v in ing.get("failed", {}).items() if v}
+    for name, v in failed.items():
+        L += ["", f"{name}: rates not taken to 5 % (left out of the row): "
+              + "; ".join(f"{x['rate_1_per_s']:g} 1/s ({x['error'].split(': ', 1)[-1]})" for x in v)]
+    sp = load("rve_path_split_paper_np2")
+    if sp:
+        e = sp.get("table_cost_estimate") or {}
+        L += ["", f"The paper mesh with the mesh split over {sp['ranks']} ranks (`.venv/bin/mpiexec -n {sp['ranks']} "
+              f".venv/bin/python bench/rve_path_split.py --mesh paper --rate {sp['rate_1_per_s']:g}` → "
+              f"`bench/results/rve_path_split_paper_np{sp['ranks']}.json`, {sp['dofs']} dofs): {sp['steps']} steps and "
+              f"{sp['remeshes']} remeshes to 5 % in {sp['wall_s']:.0f} s; τ_RVE {sp['tau_RVE_Pa'] / 1e3:.4g} kPa, "
+              f"f_move {sp['f_move']:.3f}; peak memory {sp['peak_rss_mb_total'] / 1024:.1f} GB over the ranks "
+              f"({', '.join(f'{x / 1024:.1f}' for x in sp['peak_rss_mb_per_rank'])} GB; target ≤ "
+              f"{sp['targets']['peak_rss_mb_total'] / 1024:.0f} GB); a step costs "
+              f"{sp['step_cost_over_fresh_assembly_lu']['median']:.2f} × a fresh assembly + LU on these ranks "
+              f"({sp['floor_fresh_assembly_lu_s']:.1f} s; median)"
+              + (f". The five-arrangement table at this mesh and rank count: ≈ {e['table_s'] / 3600:.1f} h (the "
+                 "coarse run's step and remesh counts with these costs; an estimate)." if e else ".")]
+    L.append("")
     return L
 
 

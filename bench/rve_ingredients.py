@@ -38,11 +38,11 @@ Writes bench/results/rve_ingredients.json (rendered into docs/results/rve.md); w
 """
 
 import argparse
-import math
 import time
 from dataclasses import replace
 
 from _common import finish, machine, peak_rss_mb  # first: micro sets one BLAS thread per MPI rank before numpy loads
+from _rve_rows import count_free, summarise
 import numpy as np
 
 from micro.fe import MPI, versions
@@ -50,7 +50,6 @@ from micro.melt import Newtonian
 from micro.mesh import MeshSpec
 from micro.rates import PAPER_RATES
 from micro.rve import MESH_PRESETS, RVEModel, RVESetup, rve_cell
-from micro.table import RheologyTable
 
 p = argparse.ArgumentParser()
 p.add_argument("--mesh", default="paper", choices=sorted(MESH_PRESETS))
@@ -63,52 +62,6 @@ say = print if comm.rank == 0 else (lambda *a, **k: None)
 RATES = PAPER_RATES
 RIGID_TRAVEL = 1e-4  # µm: the springs' elastic travel in the 'memory' row (1/1000 of the paper's 0.1 µm)
 ETA_PEEK = None  # the PRF law's η₀, set below
-
-
-def _interp_log(g, y, at):
-    """y at rate ``at`` (1/s), linear in log γ̇ (NaN outside or for a NaN ``at``)."""
-    if not math.isfinite(at):
-        return math.nan
-    return float(np.interp(math.log10(at), np.log10(g), y))
-
-
-def summarise(runs, *, count=None) -> dict:
-    """The table's numbers of one row: ``runs`` the RVE results of every arrangement;
-    ``count`` (optional) a function result → f_move array replacing the results' own."""
-    table = RheologyTable.from_results(runs)
-    if count is not None:
-        table = replace(table, f_move_runs=np.array([count(r) for r in runs]))
-    g = table.gamma_dot
-    ry = table.rate_y_max
-    tau_y = table.tau_y_max
-    melt_share = 1.0 - _interp_log(g, table.R_f, ry)
-    last = []
-    for r in runs:
-        order = r.last_to_move() if count is None else _last_free(r)
-        rate = order[-1][1] if order else math.nan
-        last.append({"seed": int(r.setup["seed"]), "rate_1_per_s": rate if math.isfinite(rate) else None,  # None: never
-                     "fibres": [k for k, v in order if v == rate]})
-    at = {f"{x:g}": float(table.f_move[int(np.argmin(abs(np.log(g / x))))]) for x in (0.01, 0.5, 4.0)}
-    visc = {f"{x:g}": float(table.eta_RVE[int(np.argmin(abs(np.log(g / x))))] / ETA_PEEK) for x in (10.0, 100.0)}
-    return {"rate_y_max_1_per_s": ry, "tau_y_max_Pa": tau_y, "melt_share_of_tau_y_max": melt_share,
-            "f_move_at": at, "last_movers": last, "eta_over_eta_PEEK_at": visc,
-            "f_move": table.f_move.tolist(), "tau_RVE_Pa": table.tau_RVE.tolist(), "R_f": table.R_f.tolist(),
-            "spring_fibres": int(np.mean([len(r.setup["spring_fibres"]) for r in runs])),
-            "fibres": int(np.mean([r.setup["cell"]["n_fibres"] for r in runs]))}
-
-
-def _free_fibres(r):
-    return [k for k in r.setup["spring_fibres"] if k not in set(r.setup["north"])]
-
-
-def _count_free(r):
-    free = _free_fibres(r)
-    return r.moved[:, free].mean(axis=1)
-
-
-def _last_free(r):
-    order = [(k, v) for k, v in r.last_to_move() if k in set(_free_fibres(r))]
-    return order
 
 
 def ingredients() -> tuple[dict, dict]:
@@ -164,10 +117,10 @@ def ingredients() -> tuple[dict, dict]:
 
     commands = {name: f".venv/bin/python bench/rve_ingredients.py --mesh {args.mesh}" for name in by}
     for name, runs in by.items():
-        rows[name] = summarise(runs)
+        rows[name] = summarise(runs, ETA_PEEK)
         rows[name]["analysis"] = runs[0].analysis
         rows[name]["command"] = commands[name]
-    rows["counted: free fibres only"] = summarise(by["quasi-steady"], count=_count_free)
+    rows["counted: free fibres only"] = summarise(by["quasi-steady"], ETA_PEEK, count=count_free)
     rows["counted: free fibres only"]["analysis"] = "quasi-steady"
     rows["counted: free fibres only"]["command"] = commands["quasi-steady"]
     steps = {}
