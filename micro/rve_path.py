@@ -367,8 +367,11 @@ class RVEPath:
                 scale = max(float(np.abs(meas["force"][st.free, :2]).max(initial=0.0)), st.F_s,
                             float(np.abs(fc).max(initial=0.0)), 1e-300)
                 last = t + dt >= t_end * (1 - 1e-12)
+                # --- the melt pressure statistics (Fig. 12) and the banding criterion, every step
+                stats = pressure_stats(comm, b, w_eff, st.loading)
+                p_min, banded = p_min_and_banded(stats, st.dP_req, st.loading)
+                # --- end of the pressure statistics
                 if last:
-                    stats = pressure_stats(comm, b, w_eff, st.loading)
                     end = dict(meas, pressure_stats=stats, c=c, sliding=sliding)
                 X, V_prev, dt_prev, t = X_new, V, dt, t + dt
                 g_old = g_new
@@ -386,7 +389,8 @@ class RVEPath:
                              ("remeshed", bool(remeshed)), ("wall_s", wall), ("factorise_s", t_fact),
                              ("balance", float(np.abs(free_f).max(initial=0.0)) / scale),
                              ("n_contacts", n_touch),
-                             ("tau_contact", tau_c)):
+                             ("tau_contact", tau_c),
+                             ("pressure_stats", stats), ("P_min", p_min), ("banded", banded)):
                     rows[k].append(v)
                 bar.update(dt)
         if m is not self._mesh0:
@@ -395,7 +399,9 @@ class RVEPath:
             m.motion.restore()
         self._mesh0.motion.restore()
         steps = {k: np.asarray(v) for k, v in rows.items()}
-        ok = comm.allreduce(int(all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in rows.values())),
+        # (a pressure statistic of a sign with no area is NaN by definition: its fractions checked)
+        ok = comm.allreduce(int(all(np.all(np.isfinite(np.asarray(v, dtype=float))) for k, v in rows.items()
+                                    if k != "pressure_stats") and np.all(np.isfinite(steps["pressure_stats"][:, ::3]))),
                             op=MPI.MIN)
         if not ok:
             from .nonlinear import ConvergenceError

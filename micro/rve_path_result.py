@@ -13,7 +13,11 @@ reference, whether the step ended on a new mesh, its wall time and that of its
 assembly + factorisation (s), and the force balance of the free fibres (the largest
 |melt + spring + contact force| over the largest melt force, contact force or F_s), the
 number of pairs in contact and the contact forces' share of τ_RVE (Pa; their x-force on
-the North row). Every contact of every step is a row of :attr:`RVEPathResult.contacts`:
+the North row), and the melt pressure statistics of the step's solve as Fig. 12 plots them
+(``pressure_stats``, the columns of :data:`~micro.rve_result.PRESSURE_STATS`: per sign the
+area fraction and the area-weighted mean and standard deviation of log10 |P|, P in Pa, NaN
+for a sign with no area), |P|_min = 10^(mean − 3σ) of the lower sign (Pa) and the banding
+criterion |P|_min ≤ ΔP_req (:func:`~micro.rve_balance.p_min_and_banded`). Every contact of every step is a row of :attr:`RVEPathResult.contacts`:
 (step row, i, j, λ), λ the contact force in µN per µm, j = −1 / −2 the South / North side.
 Importing this module is light (numpy; h5py when a file is read or written).
 """
@@ -27,14 +31,15 @@ import numpy as np
 
 from .errors import DataError
 from .io import read_h5_record, write_h5_record
-from .rve_result import RVEResult
+from .rve_result import PRESSURE_STATS, RVEResult
 
 __all__ = ["RVEPathResult", "STEP_ARRAYS"]
 
 #: The per-step quantities and their units.
 STEP_ARRAYS = {"gamma": "1", "dt": "s", "tau_RVE": "Pa", "tau_fric": "Pa", "R_f": "1", "f_move": "1",
                "positions": "um", "spring_force": "uN/um", "min_gap": "um", "area_ratio": "1", "remeshed": "bool",
-               "wall_s": "s", "factorise_s": "s", "balance": "1", "n_contacts": "1", "tau_contact": "Pa"}
+               "wall_s": "s", "factorise_s": "s", "balance": "1", "n_contacts": "1", "tau_contact": "Pa",
+               "pressure_stats": "1, log10(Pa), log10(Pa) per sign", "P_min": "Pa", "banded": "bool"}
 
 
 @dataclass
@@ -124,7 +129,8 @@ class RVEPathResult:
         :meth:`~micro.rve_result.RVEResult.problem`, an analysis other than 'path', step
         arrays of the wrong shape or not finite, step rows not grouped by rate, strains
         not growing along a path, R_f τ_RVE ≠ τ_fric, f_move outside [0, 1], a gap below
-        the clearance."""
+        the clearance, per-step pressure statistics out of range, a banding flag that is
+        not |P|_min ≤ ΔP_req, a path's last step whose statistics are not its end's."""
         try:
             return self._problem()
         except (KeyError, TypeError, ValueError, IndexError) as e:
@@ -143,13 +149,17 @@ class RVEPathResult:
         if idx.ndim != 1 or idx.dtype.kind not in "iu" or np.any(np.diff(idx) < 0) or \
                 (n and (idx.min() < 0 or idx.max() >= nr)) or np.unique(idx).size != nr:
             return "rate_index must list every rate's steps in turn"
-        shapes = {"positions": (n, nf, 2), "spring_force": (n, nf, 2), "area_ratio": (n, 2)}
+        shapes = {"positions": (n, nf, 2), "spring_force": (n, nf, 2), "area_ratio": (n, 2),
+                  "pressure_stats": (n, len(PRESSURE_STATS))}
         for k in STEP_ARRAYS:
             a = np.asarray(self.steps[k])
             if a.shape != shapes.get(k, (n,)):
                 return f"steps/{k} has shape {a.shape}, expected {shapes.get(k, (n,))}"
-            if k != "remeshed" and not np.all(np.isfinite(a.astype(float))):
+            if k not in ("remeshed", "banded", "pressure_stats") and not np.all(np.isfinite(a.astype(float))):
                 return f"steps/{k} is not finite"
+        p = self._pressure_problem()
+        if p is not None:
+            return p
         s = self.steps
         for i in range(nr):
             g = np.abs(s["gamma"][idx == i])
@@ -170,4 +180,29 @@ class RVEPathResult:
         clearance = float(self.end.setup["cell"]["clearance_um"])
         if np.any(s["min_gap"] < clearance * (1 - 1e-6)) or not math.isfinite(clearance):
             return "steps/min_gap falls below the clearance"
+        return None
+
+    def _pressure_problem(self) -> str | None:
+        """The per-step pressure statistics: area fractions in [0, 1], a mean and a σ ≥ 0
+        wherever a sign has area, |P|_min ≥ 0 and (platens) banded = (|P|_min ≤ ΔP_req)."""
+        s = self.steps
+        ps = np.asarray(s["pressure_stats"], dtype=float)
+        if np.asarray(s["banded"]).dtype.kind != "b":
+            return "steps/banded is not boolean"
+        for c in (0, 3):
+            frac = ps[:, c]
+            if not np.all(np.isfinite(frac) & (frac >= 0) & (frac <= 1 + 1e-9)):
+                return f"steps/pressure_stats {PRESSURE_STATS[c]} is outside [0, 1]"
+            some = frac > 0
+            if np.any(some & ~(np.isfinite(ps[:, c + 1]) & np.isfinite(ps[:, c + 2]) & (ps[:, c + 2] >= 0))):
+                return f"steps/pressure_stats {PRESSURE_STATS[c + 1]}/{PRESSURE_STATS[c + 2]} are not finite"
+        pm = np.asarray(s["P_min"], dtype=float)
+        if not np.all(np.isfinite(pm) & (pm >= 0)):
+            return "steps/P_min is negative or not finite"
+        if self.end.setup.get("loading") == "platens" and np.any(np.asarray(s["banded"]) != (pm <= self.end.dP_req)):
+            return "steps/banded is not P_min <= dP_req"
+        idx = np.asarray(self.rate_index)
+        last = np.array([np.nonzero(idx == i)[0][-1] for i in range(np.asarray(self.end.gamma_dot).size)], dtype=int)
+        if not np.array_equal(ps[last], np.asarray(self.end.pressure_stats, dtype=float), equal_nan=True):
+            return "the last step's steps/pressure_stats are not the end values' pressure_stats"
         return None
