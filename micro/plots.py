@@ -8,7 +8,7 @@ import numpy as np
 
 from .io import atomic_path
 
-__all__ = ["plot_melt_checks", "plot_two_fibre", "plot_rve"]
+__all__ = ["plot_melt_checks", "plot_two_fibre", "plot_rve", "plot_rve_path_curves", "plot_rve_path_packing"]
 
 _COLOURS = {"cross": "C0", "carreau-yasuda": "C2", "maxwell": "C3"}
 _LABELS = {"cross": "Cross", "carreau-yasuda": "Carreau-Yasuda", "maxwell": "4-mode linear (PRF)"}
@@ -299,3 +299,136 @@ def plot_rve(springs, path, *, no_springs=None, table=None, eta_melt=None, melt_
     fig.tight_layout()
     out.append(_save(fig, path.with_name(path.stem + "_deformed.png")))
     return out
+
+
+def plot_rve_path_curves(result, path) -> Path:
+    """The RVE along its strain path (:class:`~micro.rve_path_result.RVEPathResult`):
+    τ_RVE (Pa) against the strain γ (%) for every rate, coloured on a log scale over the
+    rate γ̇ (1/s); f_move against γ; and the per-step |P|_min (Pa, the −3σ value of the
+    lower pressure sign, Fig. 12's form) against γ with ΔP_req, below which the step's
+    packing counts as banded. Writes ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    r = result
+    g = np.asarray(r.end.gamma_dot, dtype=float)
+    norm = LogNorm(vmin=g.min(), vmax=g.max() if g.max() > g.min() else g.min() * 10)
+    cmap = plt.get_cmap("viridis")
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(16, 4.8), layout="constrained")
+    tau_pos = True
+    for i, rate in enumerate(g):
+        s = r.of_rate(i)
+        gam = 100 * np.abs(np.concatenate([[0.0], s["gamma"]]))
+        col = cmap(norm(rate))
+        tau = np.asarray(s["tau_RVE"], dtype=float)
+        tau_pos &= bool(np.all(tau > 0))
+        a.plot(gam[1:], tau, "-", color=col, lw=1.2)
+        b.plot(gam, np.concatenate([[0.0], s["f_move"]]), "-", color=col, lw=1.2)
+        c.plot(gam[1:], np.asarray(s["P_min"], dtype=float), "-", color=col, lw=1.2)
+    a.set_yscale("log" if tau_pos else "symlog")
+    a.set_title("τ_RVE along the path")
+    a.set_ylabel("τ_RVE (Pa)")
+    b.set_title("f_move along the path")
+    b.set_ylabel("f_move")
+    b.set_ylim(-0.02, 1.05)
+    dP = float(r.end.dP_req)
+    if np.isfinite(dP) and dP > 0:
+        c.axhline(dP, color="g", ls="--", label=f"ΔP_req = {dP / 1e3:.2f} kPa (below: banded)")
+        c.legend(fontsize=7)
+    pm = np.asarray(r.steps["P_min"], dtype=float)
+    c.set_yscale("log" if np.all(pm > 0) else "symlog")
+    c.set_title("melt pressure: |P|_min per step (Fig. 12 form)")
+    c.set_ylabel("|P|_min = 10^(mean − 3σ) of log10|P| (Pa)")
+    for ax in (a, b, c):
+        ax.set_xlabel("shear strain γ (%)")
+        ax.grid(True, which="both", alpha=0.3)
+    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    fig.colorbar(sm, ax=(a, b, c), label="shear rate γ̇ (1/s)", pad=0.01)
+    fig.suptitle(f"RVE along the strain path, {r.end.setup['cell']['n_fibres']} fibres, "
+                 f"{r.end.mesh.get('triangles', '?')} triangles")
+    return _save(fig, path)
+
+
+def _path_end(r, i):
+    """(end positions (n_f, 2) µm unwrapped, the contacts of the path's last step (m, 4):
+    step row, i, j, λ) of rate ``i`` of a path record."""
+    rows = np.nonzero(np.asarray(r.rate_index) == i)[0]
+    last = int(rows[-1])
+    c = np.asarray(r.contacts, dtype=float).reshape(-1, 4)
+    return np.asarray(r.steps["positions"][last], dtype=float), c[c[:, 0] == last]
+
+
+def plot_rve_path_packing(result, rate_index, path) -> Path:
+    """The deformed packing at the end of the path (5 %; Fig. 9 insets) for the rate(s)
+    ``rate_index`` (an index into ``result.end.gamma_dot`` or a sequence of them, one
+    panel each): the fibres at their end positions (blue: North, grey: South; hatched: the
+    free fibres whose x-spring slid at some step), their initial positions faint, the
+    pairs touching at the last step as segments between the centres (to the side for a
+    fibre on the South or North side) coloured by the contact force λ (µN per µm).
+    Writes ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
+    from matplotlib.patches import Circle
+
+    r = result
+    idx = [int(rate_index)] if np.ndim(rate_index) == 0 else [int(i) for i in rate_index]
+    nr = np.asarray(r.end.gamma_dot).size
+    if not idx or any(not 0 <= i < nr for i in idx):
+        raise IndexError(f"rate index {rate_index!r} is outside the {nr} rates of the path record")
+    cell = r.end.setup["cell"]
+    fib0 = np.asarray(cell["fibres_um"], dtype=float)
+    Lx, Ly = float(cell["Lx_um"]), float(cell["Ly_um"])
+    north, south = set(r.end.setup["north"]), set(r.end.setup["south"])
+    ends = [_path_end(r, i) for i in idx]
+    lam_max = max([float(c[:, 3].max()) for _, c in ends if c.size] + [1e-300])
+    norm = Normalize(0.0, lam_max)
+    cmap = plt.get_cmap("autumn_r")
+    fig, axs = plt.subplots(1, len(idx), figsize=(5.2 * len(idx) + 1.0, 5.6), squeeze=False, layout="constrained")
+    for ax, i, (X, con) in zip(axs[0], idx, ends):
+        for k, (x0, y0, dk) in enumerate(fib0):
+            for sx in (-Lx, 0.0, Lx):
+                cx = x0 + sx
+                if -dk / 2 <= cx <= Lx + dk / 2:
+                    ax.add_patch(Circle((cx, y0), dk / 2, fill=False, ec="0.6", lw=0.6, ls=":", zorder=4))
+                cx = X[k, 0] % Lx + sx
+                if cx + dk / 2 < 0 or cx - dk / 2 > Lx:
+                    continue
+                col = "0.55" if k in south else ("C0" if k in north else "w")
+                ax.add_patch(Circle((cx, X[k, 1]), dk / 2, fc=col, ec="k", lw=0.6, alpha=0.9,
+                                    hatch="////" if r.end.moved[i, k] and k not in north else None))
+        segs, forces = [], []
+        for _, p, q, lam in con:
+            p, q = int(p), int(q)
+            a = np.array([X[p, 0] % Lx, X[p, 1]])
+            if q >= 0:
+                d = X[q] - X[p]
+                d[0] -= Lx * np.round(d[0] / Lx)
+                e = a + d
+            else:
+                e = np.array([a[0], 0.0 if q == -1 else Ly])
+            for sx in (-Lx, 0.0, Lx):
+                segs.append([a + [sx, 0.0], e + [sx, 0.0]])
+                forces.append(lam)
+        if segs:
+            ax.add_collection(LineCollection(segs, colors=cmap(norm(np.asarray(forces))), linewidths=2.0, zorder=5))
+        ax.set_xlim(0, Lx)
+        ax.set_ylim(0, Ly)
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        gam = float(np.abs(r.steps["gamma"][np.nonzero(np.asarray(r.rate_index) == i)[0][-1]]))
+        ax.set_title(f"γ̇ = {r.end.gamma_dot[i]:g} 1/s, γ = {100 * gam:.3g} %: f_move = {r.end.f_move[i]:.2f}, "
+                     f"{len(con)} contacts", fontsize=9)
+    if any(c.size for _, c in ends):
+        sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+        fig.colorbar(sm, ax=axs[0].tolist(), label="contact force λ (µN per µm)", fraction=0.03, pad=0.01)
+    fig.suptitle("deformed RVE at the path's end (hatched: moved; blue: North, grey: South; dotted: initial "
+                 "positions; segments: pairs in contact)", fontsize=10)
+    return _save(fig, path)
