@@ -7,6 +7,7 @@ benchmark measured; each page names the command that measured it.
 """
 
 import json
+import math
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -462,6 +463,73 @@ def rve_path_section() -> list[str]:
               "non-penetration constraints, KKT residuals checked): a pair whose gap would close below d_cl is held "
               "at d_cl instead of stopping the path" + (", with Coulomb friction at the contacts" if
                                                          rp.get("contact_friction") else ", frictionless") + "."]
+    if rp.get("banding_along_the_path"):
+        L += ["", "Every step records the melt pressure statistics as Fig. 12 plots them (per sign the area fraction, "
+              "the area-weighted mean and σ of log10 |P|) and the banding criterion |P|_min = 10^(mean − 3σ) ≤ "
+              "ΔP_req (`steps/pressure_stats`, `P_min`, `banded` of the path record). Steps banded, and |P|_min at "
+              "the first and the last step, per rate:", "",
+              "| rate (1/s) | steps banded | \\|P\\|_min, first → last step (Pa) |", "|---|---|---|"]
+        for x in rp["banding_along_the_path"]:
+            a, z = x["P_min_Pa_first_last"]
+            L.append(f"| {x['rate_1_per_s']:.3g} | {x['steps_banded']} of {x['steps']} | {a:.3g} → {z:.3g} |")
+    if rp.get("figures"):
+        L += ["", "Figures (written by the same run): τ_RVE, f_move and |P|_min against the strain for every rate, "
+              "and the packing at 5 % at " + ", ".join(f"{x:g}" for x in rp["figure_rates_1_per_s"])
+              + " 1/s (moved fibres hatched, the initial positions dotted, the pairs in contact at the last step "
+              "drawn as segments coloured by their force; the paper's Fig. 9 insets):", "",
+              " ".join(f"![{Path(f).stem}]({Path(f).name})" for f in rp["figures"])]
+    L += rve_path_ladder_section()
+    return L
+
+
+def rve_path_ladder_section() -> list[str]:
+    """Step and mesh ladders of the path (issue 15 Checks), bench/results/rve_path_ladder.json."""
+    lad = load("rve_path_ladder")
+    if lad is None:
+        return []
+    st, me = lad["step_ladder"], lad["mesh_ladder"]
+
+    def order(r, k):
+        v = r.get(f"order_{k}")
+        return f"{v:.2f}" if v is not None else "–"
+
+    L = ["", "### Step and mesh ladders of the path", "",
+         f"`.venv/bin/python bench/rve_path_ladder.py` → `bench/results/rve_path_ladder.json`: {lad['rate_1_per_s']:g} "
+         f"1/s, seed {lad['seed']}, {lad['law']}, {lad['springs']} springs, contact on, 0 → 5 %, 1 rank. Errors against "
+         "the finest rung of each ladder: τ_RVE at 5 % (relative) and the fibre positions at 5 % (the largest distance "
+         "over the fibres); the observed order p = log(e_k/e_(k+1)) / log(n_(k+1)/n_k) in the step counts n. The "
+         "first rung's time includes DOLFINx's form compilation; the machine was shared while it ran.", "",
+         "Step ladder (coarse mesh; the step halved at every rung: the gap fraction and t_end/min_steps both):", "",
+         "| gap fraction | min_steps | steps | remeshes | τ_RVE (Pa) | τ error | order | position error (µm) | order "
+         "| wall (s) |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in st:
+        fin = r is st[-1]
+        L.append(f"| {r['gap_fraction']:g} | {r['min_steps']} | {r['steps']} | {r['remeshes']} | {r['tau_RVE_Pa']:.6g} | "
+                 + ("reference | – | reference | – |" if fin else
+                    f"{r['tau_rel_error']:.2e} | {order(r, 'tau_rel_error')} | {r['position_error_um']:.2e} | "
+                    f"{order(r, 'position_error_um')} |") + f" {r['wall_s']:.1f} |")
+    tau = [r["tau_RVE_Pa"] for r in st]
+    succ = [math.log(abs(a - b) / abs(b - c)) / math.log(st[k + 1]["steps"] / st[k]["steps"])
+            for k, (a, b, c) in enumerate(zip(tau, tau[1:], tau[2:])) if a != b and b != c]
+    if succ:
+        L += ["", "From the successive differences of τ_RVE (no reference needed), "
+              "p = log(|τ_k − τ_(k+1)| / |τ_(k+1) − τ_(k+2)|) / log(n_(k+1)/n_k): "
+              + ", ".join(f"{v:.2f}" for v in succ) + " (the springs' implicit Euler step is first order, the fibres' "
+              "AB2 step second order; a remesh at a different strain on each rung adds its own jump)."]
+    L += ["", "Mesh ladder (gap fraction 0.25, min_steps 10, the path's defaults; h_min 0.02 µm):", "",
+          "| h_max (µm) | dofs | steps | remeshes | τ_RVE (Pa) | change from the previous rung | τ error against the "
+          "finest | position error (µm) | wall (s) |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in me:
+        fin = r is me[-1]
+        ch = f"{r['tau_change_from_previous']:.2e} (positions {r['position_change_from_previous_um']:.2e} µm)" \
+            if "tau_change_from_previous" in r else "–"
+        L.append(f"| {r['h_max_um']:g} | {r['dofs']} | {r['steps']} | {r['remeshes']} | {r['tau_RVE_Pa']:.6g} | {ch} | "
+                 + ("reference | reference |" if fin else f"{r['tau_rel_error']:.2e} | {r['position_error_um']:.2e} |")
+                 + f" {r['wall_s']:.1f} |")
+    rows = st + me
+    L += ["", f"The per-step pressure statistics cost {1e3 * min(r['stats_s_per_step'] for r in rows):.2f}–"
+          f"{1e3 * max(r['stats_s_per_step'] for r in rows):.2f} ms a step, at most "
+          f"{100 * lad['pressure_stats_share_of_step_max']:.2f} % of a step's wall time (same runs).", ""]
     return L
 
 

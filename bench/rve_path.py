@@ -8,7 +8,10 @@ transient (elastic springs) analyses on the same mesh.
 
 Fibre contact at the clearance is on (``RVEPath(contact=True)``); ``--no-contact`` runs
 the path without it, where a rate whose gaps would close below d_cl is recorded and
-skipped. Prints per rate the steps, remeshes, wall time, the pairs in contact (from which
+skipped. The default run (the coarse mesh, the paper's rates) also draws the results
+page's figures, ``docs/results/rve_path.png`` (τ_RVE, f_move and |P|_min against γ per rate)
+and ``docs/results/rve_path_packing.png`` (the packing at 5 % at 0.001, 0.5 and 1000 1/s,
+moved fibres hatched, contacts drawn). Prints per rate the steps, remeshes, wall time, the pairs in contact (from which
 strain, their force at 5 %) and the cost of a step over one assembly + LU of that step's
 mesh; then the table numbers at 5 % (γ̇3 where f_move reaches 0.955,
 τ_y,max, the melt's share 1 − R_f there, f_move at 0.01, 0.5 and 4 1/s, the last movers)
@@ -21,11 +24,13 @@ import argparse
 import json
 import math
 import time
+from pathlib import Path
 
 from _common import RESULTS, finish, machine, peak_rss_mb  # first: micro sets one BLAS thread per MPI rank before numpy loads
 import numpy as np
 
 from micro.fe import MPI, direct_solver, versions
+from micro.plots import plot_rve_path_curves, plot_rve_path_packing
 from micro.rates import PAPER_RATES, merge_rates
 from micro.rve import RVEModel
 from micro.rve_path import ClearanceError, RVEPath, RVEPathResult
@@ -40,6 +45,8 @@ p.add_argument("--steps", type=int, default=20, help="time steps of the fixed-pa
 p.add_argument("--no-contact", action="store_true", help="the path without fibre contact (ClearanceError)")
 p.add_argument("--contact-friction", type=float, default=0.0, help="μ, Coulomb friction at fibre contacts")
 args = p.parse_args()
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs" / "results"
 world = MPI.COMM_WORLD
 say = print if world.rank == 0 else (lambda *a, **k: None)
 rates = np.sort(np.asarray(args.rates, dtype=float))
@@ -76,13 +83,30 @@ for rate in mine:  # a rate whose gaps would close below d_cl and that contact d
     except ClearanceError as e:
         failed.append({"rate_1_per_s": float(rate), "error": str(e)})
 model.close()
-res = None
-for r in done:  # the contacts' step rows shift by the steps before them
-    res = r if res is None else RVEPathResult(merge_rates(res.end, r.end), np.concatenate(
-        [res.rate_index, r.rate_index + res.end.gamma_dot.size]), {k: np.concatenate([res.steps[k], r.steps[k]])
-                                                                   for k in res.steps}, res.info + r.info, res.controls,
-                                              np.concatenate([res.contacts, r.contacts + [res.rate_index.size, 0, 0,
-                                                                                          0]]))
+
+
+def joined(results):
+    """One path record of several (their rates distinct), its rates in order: each path's
+    steps and contacts (step rows counted within the path) through RVEPathResult.from_steps."""
+    results = [r for r in results if r is not None]
+    if not results:
+        return None
+    paths = []
+    for r in results:
+        c = np.asarray(r.contacts, dtype=float).reshape(-1, 4)
+        for i, rate in enumerate(r.end.gamma_dot):
+            rows = np.nonzero(r.rate_index == i)[0]
+            mine = c[(c[:, 0] >= rows[0]) & (c[:, 0] <= rows[-1])] - [rows[0], 0, 0, 0]
+            paths.append((float(rate), r.of_rate(i), r.info[i], mine))
+    paths.sort(key=lambda x: x[0])
+    end = None
+    for r in results:
+        end = merge_rates(end, r.end)
+    return RVEPathResult.from_steps(end, [x[1] for x in paths], [x[2] for x in paths], results[0].controls,
+                                    [x[3] for x in paths])
+
+
+res = joined(done)
 failed = sum(world.allgather(failed), [])
 wall_mine = time.perf_counter() - t0
 parts = world.gather(res, root=0)
@@ -90,9 +114,15 @@ walls = world.gather(wall_mine, root=0)
 wall_path = time.perf_counter() - t0
 if world.rank == 0:
     parts = [r for r in parts if r is not None]
-    end = parts[0].end
-    for r in parts[1:]:
-        end = merge_rates(end, r.end)
+    whole = joined(parts)
+    if whole.problem() is not None:
+        raise RuntimeError(f"the joined path record is implausible: {whole.problem()}")
+    end = whole.end
+    banding = []  # the banding criterion along each path (every step records it)
+    for i, rate in enumerate(end.gamma_dot):
+        s = whole.of_rate(i)
+        banding.append({"rate_1_per_s": float(rate), "steps_banded": int(s["banded"].sum()), "steps": int(s["dt"].size),
+                        "P_min_Pa_first_last": [float(s["P_min"][0]), float(s["P_min"][-1])]})
     per_rate = sorted((dict(i) for r in parts for i in r.info), key=lambda d: d["rate"])
     ratios = []
     for r in parts:
@@ -153,7 +183,7 @@ if world.rank == 0:
                "peak_rss_mb": peak_rss_mb(), "ranks": world.size, "seed": args.seed, "mesh": args.mesh,
                "dofs": end.mesh.get("dofs"), "rates": rates.tolist(), "per_rate": per_rate,
                "contact": not args.no_contact, "contact_friction": args.contact_friction,
-               "rates_needing_contact": failed, "steps_total": tot_steps,
+               "rates_needing_contact": failed, "steps_total": tot_steps, "banding_along_the_path": banding,
                "pairs_in_contact": [dict(rate_1_per_s=d["rate"], **c) for d in per_rate for c in d["contacts"]],
                "step_cost_over_assembly_lu": {"median": float(np.median(ratios)), "max": float(ratios.max()),
                                               "all_steps_with_remeshes": tot_wall / tot_fact},
@@ -167,4 +197,10 @@ if world.rank == 0:
     # the default run (coarse mesh, the paper's rates) is the one the docs render; any other
     # writes beside it, named by its mesh and its number of rates
     full = args.mesh == "coarse" and np.array_equal(np.sort(rates), np.sort(np.asarray(PAPER_RATES)))
+    if full:  # the figures of the results page: the curves per rate, the packing at 5 % (Fig. 9 insets)
+        g = whole.end.gamma_dot
+        insets = sorted({int(np.argmin(abs(np.log(g / x)))) for x in (0.001, 0.5, 1000.0)})
+        figures["figures"] = [str(plot_rve_path_curves(whole, DOCS / "rve_path.png").relative_to(ROOT)),
+                              str(plot_rve_path_packing(whole, insets, DOCS / "rve_path_packing.png").relative_to(ROOT))]
+        figures["figure_rates_1_per_s"] = [float(g[i]) for i in insets]
     finish("rve_path" if full else f"rve_path_{args.mesh}_{rates.size}_rates", figures)

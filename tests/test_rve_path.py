@@ -185,7 +185,8 @@ p = m.path(1.0, show_progress=False)
 m.close()
 if MPI.COMM_WORLD.rank == 0:
     print(json.dumps({"X": p["state"]["X"].tolist(), "tau": p["steps"]["tau_RVE"].tolist(),
-                      "moved": p["state"]["moved"].tolist()}))
+                      "moved": p["state"]["moved"].tolist(), "P_min": p["steps"]["P_min"].tolist(),
+                      "stats": p["steps"]["pressure_stats"].tolist()}))
 """
 
 
@@ -199,6 +200,8 @@ def test_one_and_two_ranks_give_the_same_path(mpiexec):
     np.testing.assert_allclose(out[1]["X"], out[2]["X"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(out[1]["tau"], out[2]["tau"], rtol=1e-8)
     assert out[1]["moved"] == out[2]["moved"]
+    np.testing.assert_allclose(out[1]["stats"], out[2]["stats"], rtol=1e-8)  # per-step pressure statistics
+    np.testing.assert_allclose(out[1]["P_min"], out[2]["P_min"], rtol=1e-7)
 
 
 def test_bad_input_is_refused(newt):
