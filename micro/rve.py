@@ -41,7 +41,8 @@ Analyses (``analysis``):
   docs/rve.md states what that leaves out).
 
 Sweeps: :func:`run_rve` on one packing; :func:`run_arrangements` on several, cached and
-split over MPI (:mod:`micro.sweeps`). The parameters live in :mod:`micro.rve_setup`, the
+split over MPI (:mod:`micro.sweeps`), in these analyses or along the strain path
+(``analysis="path"``: :class:`micro.rve_path.RVEPath`, imported only then). The parameters live in :mod:`micro.rve_setup`, the
 record of a sweep in :mod:`micro.rve_result`; both are importable from here.
 
 Units: µm, µm/s, 1/s, µN per µm of fibre (the paper's; t = 1 µm nominal thickness), Pa.
@@ -66,12 +67,13 @@ from .melt import MultiModeMaxwell
 from .rve_balance import (basis_columns, check_linear_law, free_velocities, frame_velocity, measure, p_min_and_banded,
                           pressure_stats, resistance_matrix)
 from .rates import PAPER_RATES
+from .rve_path_result import RVEPathResult  # the path's record (light: numpy; no path solver)
 from .rve_result import PRESSURE_STATS, RVEResult, per_rate_arrays
 from .rve_setup import RVESetup, rve_cell
 from .sweeps import SweepEntry, entry_key, run_sweep
 
-__all__ = ["RVESetup", "RVEResult", "RVEModel", "run_rve", "run_arrangements", "arrangement_file", "rve_cell",
-           "MESH_PRESETS", "DEFAULT_RATES", "PRESSURE_STATS"]
+__all__ = ["RVESetup", "RVEResult", "RVEModel", "run_rve", "run_arrangements", "arrangement_file", "full_path_controls",
+           "rve_cell", "MESH_PRESETS", "DEFAULT_RATES", "PRESSURE_STATS"]
 
 log = logging.getLogger(__name__)
 
@@ -326,9 +328,61 @@ def run_rve(setup: RVESetup | None = None, *, law="maxwell", rates=DEFAULT_RATES
         model.close()
 
 
-def arrangement_file(label) -> str:
-    """The file name of one arrangement's sweep: a seed's, or a named packing's."""
-    return f"rve_seed{label}.h5" if isinstance(label, int) else f"rve_packing_{label}.h5"
+def arrangement_file(label, analysis: str = "quasi-steady") -> str:
+    """The file name of one arrangement's sweep: a seed's, or a named packing's;
+    ``rve_path_…`` for the strain path's record (``analysis="path"``)."""
+    head = "rve_path" if analysis == "path" else "rve"
+    return f"{head}_seed{label}.h5" if isinstance(label, int) else f"{head}_packing_{label}.h5"
+
+
+#: The RVEPath arguments that are not step controls (the rest are: ``path_controls``).
+_NOT_CONTROLS = ("self", "setup", "law", "mesh", "comm", "mesh_arrays")
+
+
+def full_path_controls(given: dict | None = None) -> dict:
+    """The strain path's step controls (:class:`micro.rve_path.RVEPath`: gap fraction,
+    step bounds, remesh ratios, contact, its margin and friction), every one filled in
+    with its default where ``given`` leaves it out: what a path sweep's cache key holds.
+
+    Raises:
+        ValueError: a name that is not a control of :class:`~micro.rve_path.RVEPath`.
+    """
+    import inspect
+
+    from .rve_path import RVEPath  # the path's solver, only for a path sweep
+
+    defaults = {k: p.default for k, p in inspect.signature(RVEPath.__init__).parameters.items()
+                if k not in _NOT_CONTROLS}
+    given = dict(given or {})
+    unknown = sorted(set(given) - set(defaults))
+    if unknown:
+        raise ValueError(f"unknown strain-path control(s) {unknown}; the controls are {sorted(defaults)}")
+    return {**defaults, **given}
+
+
+class _PathArrangement:
+    """One arrangement's strain paths in a sweep (:func:`run_arrangements`, the entry's
+    ``compute`` and ``close``): one :class:`~micro.rve_path.RVEPath` made at the first
+    chunk (from the mesh made ahead), whose initial mesh every later chunk's paths start
+    from, freed when the entry is done."""
+
+    def __init__(self, setup, law, mesh, controls: dict, show_progress: bool):
+        self.setup, self.law, self.mesh, self.controls = setup, law, mesh, controls
+        self.show_progress = show_progress
+        self.model = None
+
+    def __call__(self, rates, comm, arrays) -> RVEPathResult:
+        from .rve_path import RVEPath  # the path's solver, only for a path sweep
+
+        if self.model is None:
+            self.model = RVEPath(self.setup, law=self.law, mesh=self.mesh, comm=comm, mesh_arrays=arrays,
+                                 **self.controls)
+        return self.model.run(rates, show_progress=self.show_progress)
+
+    def close(self) -> None:
+        if self.model is not None:
+            self.model.close()
+            self.model = None
 
 
 def _run_arrangement(setup, law, mesh, analysis, n_steps, show_progress, rates, comm, arrays) -> RVEResult:
@@ -343,7 +397,8 @@ def _run_arrangement(setup, law, mesh, analysis, n_steps, show_progress, rates, 
 
 def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, analysis: str = "quasi-steady",
                      n_steps: int = 20, setup_kw: dict | None = None, out_dir=None, cache_dir=None,
-                     group_size: int | None = None, comm=None, show_progress: bool = True, cells: dict | None = None):
+                     group_size: int | None = None, comm=None, show_progress: bool = True, cells: dict | None = None,
+                     path_controls: dict | None = None):
     """The sweep for several packings (one per seed, :func:`rve_cell`, and one per
     entry of ``cells``), split over MPI, cached: :func:`micro.sweeps.run_sweep`.
 
@@ -362,14 +417,32 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
     only the rates it lacks (merged into the file), so an interrupted run resumes. (A
     new rate still costs the arrangement's mesh and factorisation, most of its time.)
     ``cache_dir``, in place of ``out_dir``: a cache for any inputs, the arrangements of
-    these (``setup_kw``, law, mesh, analysis, ``n_steps``) in a folder of their own under
-    ``cache_dir/rve``.
+    these (``setup_kw``, law, mesh, analysis, ``n_steps`` or the path's controls) in a
+    folder of their own under ``cache_dir/rve``.
+
+    ``analysis="path"``: every arrangement sheared along its strain path
+    (:class:`micro.rve_path.RVEPath`, one model per arrangement), with the step controls
+    ``path_controls`` (:func:`full_path_controls`: e.g. ``{"contact": True, "gap_fraction": 0.25}``;
+    the rest at their defaults; ``n_steps`` is not used). A rate's path is a run of its
+    own, so the rates are computed and saved one at a time (``rve_path_seed<N>.h5``, the
+    whole :class:`~micro.rve_path_result.RVEPathResult`, steps included): an interrupt
+    loses no finished rate. The key covers every control and the code of
+    :mod:`micro.rve_path` (and of every micro module it imports).
 
     Returns:
         (results, info): the :class:`RVEResult` per seed, then per named packing (in the
         order given, on every rank), and {'computed': seeds (names) run at all,
         'loaded': seeds (names) taken whole from the cache, 'rates_computed': {seed
-        (name): number of rates run}}, with ``cache_dir`` also 'cache': the folder.
+        (name): number of rates run}}, with ``cache_dir`` also 'cache': the folder. With
+        ``analysis="path"`` the results are the
+        :class:`~micro.rve_path_result.RVEPathResult` per arrangement; its ``.end`` is the
+        :class:`RVEResult` (``analysis="path"``; :meth:`micro.table.RheologyTable.from_results`
+        takes either).
+
+    Raises:
+        ValueError: an unknown analysis, ``path_controls`` given for another analysis, an unknown
+            path control; micro.errors.InputError: a bad control value or a setup the
+            path does not take (both before anything is computed).
     """
     from .fe import MPI  # the FE stack, when a sweep runs (importing this module stays light)
 
@@ -388,25 +461,42 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
         raise ValueError("no seeds (and no packings) given")
     if out_dir is not None and cache_dir is not None:
         raise ValueError("give out_dir or cache_dir, not both")
+    if analysis not in ("quasi-steady", "transient", "path"):
+        raise ValueError(f"analysis must be 'quasi-steady', 'transient' or 'path', got {analysis!r}")
+    if path_controls is not None and analysis != "path":
+        raise ValueError(f"path controls are for analysis='path', not {analysis!r}")
     law = resolve_law(law)
     kw = dict(setup_kw or {})
     _, spec = _mesh_spec(mesh)
-    steps = int(n_steps) if analysis == "transient" else 0  # in the keys: a quasi-steady sweep takes no steps
+    # in the keys: the steps of a transient sweep, the controls of a path (a quasi-steady sweep takes no steps)
+    how = {"path": full_path_controls(path_controls)} if analysis == "path" else \
+        {"n_steps": int(n_steps) if analysis == "transient" else 0}
     if cache_dir is not None:
         out_dir = Path(cache_dir) / "rve" / entry_key({"setup": kw, "law": law.parameters(), "mesh": asdict(spec),
-                                                       "analysis": analysis, "n_steps": steps})
+                                                       "analysis": analysis, **how})
     entries = []
     for label in labels:
         setup = (RVESetup(cell=cells[label], seed=-1, **kw) if label in cells else
                  RVESetup(cell=rve_cell(label), seed=label, **kw))
-        key = entry_key({"setup": setup.describe(), "law": law.parameters(), "mesh": asdict(spec),
-                         "analysis": analysis, "n_steps": steps}, code=__name__)
+        inputs = {"setup": setup.describe(), "law": law.parameters(), "mesh": asdict(spec), "analysis": analysis,
+                  **how}
+        file = None if out_dir is None else Path(out_dir) / arrangement_file(label, analysis)
+        arrays = functools.partial(meshing.mesh_arrays, setup.cell, spec)
+        if analysis == "path":
+            from .rve_path import RVEPath  # the path's solver, only for a path sweep
+
+            RVEPath(setup, law=law, mesh=mesh, **how["path"])  # its checks of the setup and controls, before any run
+            job = _PathArrangement(setup, law, mesh, how["path"], show_progress)
+            entries.append(SweepEntry(
+                label=label, name=f"arrangement {label} (strain path)", key=entry_key(inputs, code="micro.rve_path"),
+                load=functools.partial(RVEPathResult.load, require_digest=True), compute=job, close=job.close,
+                path=file, mesh=arrays, chunk=1))
+            continue
         entries.append(SweepEntry(
-            label=label, name=f"arrangement {label}", key=key,
+            label=label, name=f"arrangement {label}", key=entry_key(inputs, code=__name__),
             load=functools.partial(RVEResult.load, require_digest=True),
             compute=functools.partial(_run_arrangement, setup, law, mesh, analysis, n_steps, show_progress),
-            path=None if out_dir is None else Path(out_dir) / arrangement_file(label),
-            mesh=functools.partial(meshing.mesh_arrays, setup.cell, spec)))
+            path=file, mesh=arrays))
     results, info = run_sweep(entries, rates, comm=comm, group_size=group_size)
     if cache_dir is not None:
         info["cache"] = str(out_dir)

@@ -92,13 +92,15 @@ class _Mesh:
     """One mesh of the path: the meshed packing, its melt solver and its motion, and the
     fibre positions (µm, unwrapped) it was meshed at."""
 
-    def __init__(self, cell, spec, law, comm, X_ref, min_area_ratio):
+    def __init__(self, cell, spec, law, comm, X_ref, min_area_ratio, arrays=None):
         from .ale import RigidFibreMotion
         from .fibre_flow import FibreFlowSolver
-        from .mesh import mesh_cell
+        from .mesh import build_mesh, mesh_cell
 
         t0 = time.perf_counter()
-        self.cm = mesh_cell(cell, spec, comm=comm)
+        # arrays: the cell meshed ahead (on rank 0; micro.sweeps), else gmsh here
+        pre = comm.bcast(arrays is not None, root=0)
+        self.cm = build_mesh(arrays, cell, spec, comm=comm) if pre else mesh_cell(cell, spec, comm=comm)
         self.solver = FibreFlowSolver(self.cm, law)
         self.motion = RigidFibreMotion(self.cm, min_area_ratio=min_area_ratio)
         self.X_ref = np.array(X_ref, dtype=float)
@@ -133,6 +135,9 @@ class RVEPath:
         contact_friction: μ, Coulomb friction at fibre–fibre contacts (default 0:
             frictionless; the sides are frictionless).
         comm: MPI communicator (default COMM_WORLD).
+        mesh_arrays: the initial packing already meshed (:func:`~micro.mesh.mesh_arrays`
+            at ``mesh``'s spec, on rank 0 of ``comm``, None on the others): the first
+            mesh then skips gmsh.
 
     Raises:
         InputError: a periodic loading (not built for the path), bad step controls.
@@ -142,7 +147,7 @@ class RVEPath:
     def __init__(self, setup: RVESetup | None = None, *, law="maxwell", mesh=None, gap_fraction: float = 0.25,
                  min_steps: int = 10, max_steps: int = 400, remesh_area_ratio: float = 0.5,
                  min_area_ratio: float = 0.2, contact: bool = False, contact_margin: float = 0.5,
-                 contact_friction: float = 0.0, comm=None):
+                 contact_friction: float = 0.0, comm=None, mesh_arrays=None):
         from .rve import _mesh_spec
 
         self.setup = RVESetup() if setup is None else setup
@@ -171,6 +176,7 @@ class RVEPath:
         self.contact_margin = positive("contact_margin", contact_margin)
         self.contact_friction = positive("contact_friction", contact_friction, allow_zero=True)
         self.comm = comm
+        self._mesh_arrays = mesh_arrays  # the first mesh made ahead (micro.rve.run_arrangements), or None
         cell = self.setup.cell
         self.X0 = np.array([[f.x, f.y] for f in cell.fibres])
         self.radii = np.array([f.r for f in cell.fibres])
@@ -196,7 +202,9 @@ class RVEPath:
             from .fe import MPI
 
             self.comm = self.comm or MPI.COMM_WORLD
-            self._mesh0 = _Mesh(self.setup.cell, self.mesh_spec, self.law, self.comm, self.X0, self.min_area_ratio)
+            self._mesh0 = _Mesh(self.setup.cell, self.mesh_spec, self.law, self.comm, self.X0, self.min_area_ratio,
+                                self._mesh_arrays)
+            self._mesh_arrays = None
             self.mesh_info = dict(self._mesh0.cm.info, dofs=self._mesh0.dofs, preset=self.mesh_name)
         return self._mesh0
 

@@ -15,11 +15,18 @@ assembly + factorisation (s), and the force balance of the free fibres (the larg
 number of pairs in contact and the contact forces' share of τ_RVE (Pa; their x-force on
 the North row). Every contact of every step is a row of :attr:`RVEPathResult.contacts`:
 (step row, i, j, λ), λ the contact force in µN per µm, j = −1 / −2 the South / North side.
+
+The record is indexed by rate as the sweeps' records are (:mod:`micro.rates`): its
+``gamma_dot`` and ``provenance`` are those of :attr:`RVEPathResult.end`, and
+:meth:`RVEPathResult.select` and :meth:`RVEPathResult.merge` cut and join it by rate
+with the step rows, the contacts table (its step rows renumbered) and ``info`` of the
+rates kept, so that :func:`micro.sweeps.run_sweep` caches it rate by rate.
 Importing this module is light (numpy; h5py when a file is read or written).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -27,6 +34,7 @@ import numpy as np
 
 from .errors import DataError
 from .io import read_h5_record, write_h5_record
+from .rates import find_rate
 from .rve_result import RVEResult
 
 __all__ = ["RVEPathResult", "STEP_ARRAYS"]
@@ -71,6 +79,70 @@ class RVEPathResult:
         tab = [np.asarray(c, dtype=float).reshape(-1, 4) + [offset[i], 0, 0, 0]
                for i, c in enumerate(contacts or [])]
         return cls(end, idx, cat, info, controls, np.concatenate(tab) if tab else np.zeros((0, 4)))
+
+    @property
+    def gamma_dot(self) -> np.ndarray:
+        """The rates of the paths (1/s, ``end.gamma_dot``)."""
+        return self.end.gamma_dot
+
+    @property
+    def provenance(self) -> dict:
+        """The record's provenance (``end.provenance``, the same dict)."""
+        return self.end.provenance
+
+    def _take(self, parts: list, end_from: "RVEPathResult", provenance: dict) -> "RVEPathResult":
+        """A record of the paths ``parts`` ((record, rate index) each, in the new order):
+        their end values, step rows, contacts (step rows renumbered) and info; the
+        non-array fields of the end values and the controls from ``end_from``."""
+        if not parts:
+            raise ValueError("an RVE path record holds at least one rate")
+        end = {k: np.concatenate([np.asarray(getattr(r.end, k))[i:i + 1] for r, i in parts])
+               for k in RVEResult.ARRAYS}
+        steps = {k: [] for k in STEP_ARRAYS}
+        idx, tabs, info, n = [], [], [], 0
+        for new, (r, i) in enumerate(parts):
+            rows = np.nonzero(np.asarray(r.rate_index) == i)[0]
+            for k in STEP_ARRAYS:
+                steps[k].append(np.asarray(r.steps[k])[rows])
+            idx.append(np.full(rows.size, new, dtype=int))
+            c = np.asarray(r.contacts, dtype=float).reshape(-1, 4)
+            c = c[np.isin(c[:, 0].astype(int), rows)].copy()
+            c[:, 0] = n + np.searchsorted(rows, c[:, 0].astype(int))
+            tabs.append(c)
+            info.append(dict(r.info[i]))
+            n += rows.size
+        out_end = dataclasses.replace(end_from.end, provenance=provenance, **end)
+        return RVEPathResult(out_end, np.concatenate(idx), {k: np.concatenate(v) for k, v in steps.items()},
+                             info, dict(end_from.controls), np.concatenate(tabs))
+
+    def select(self, rates) -> "RVEPathResult":
+        """A copy holding exactly the paths at ``rates`` (1/s), in that order; KeyError
+        if one is missing."""
+        parts = []
+        for rate in np.atleast_1d(np.asarray(rates, dtype=float)):
+            i = find_rate(self.gamma_dot, rate)
+            if i is None:
+                raise KeyError(f"rate {rate:g} 1/s is not in the RVE path record")
+            parts.append((self, i))
+        return self._take(parts, self, dict(self.provenance))
+
+    def merge(self, newer: "RVEPathResult") -> "RVEPathResult":
+        """The union of this record's paths and ``newer``'s, sorted by rate; ``newer``
+        wins where both hold a rate, and gives the non-array fields (setup, law, mesh,
+        provenance with the rates kept from each in ``merged_from``).
+
+        Raises:
+            ValueError: the two were stepped with different controls."""
+        if self.controls != newer.controls:
+            raise ValueError(f"cannot merge RVE paths stepped with different controls: {self.controls} and "
+                             f"{newer.controls}")
+        keep = [(self, i) for i, r in enumerate(self.gamma_dot) if find_rate(newer.gamma_dot, r) is None]
+        parts = keep + [(newer, j) for j in range(np.asarray(newer.gamma_dot).size)]
+        order = np.argsort([float(r.gamma_dot[i]) for r, i in parts], kind="stable")
+        prov = dict(newer.provenance)
+        prov["merged_from"] = {"kept_rates": [float(self.gamma_dot[i]) for _, i in keep],
+                               "new_rates": [float(r) for r in newer.gamma_dot]}
+        return self._take([parts[k] for k in order], newer, prov)
 
     def of_rate(self, i: int) -> dict:
         """The steps of rate ``i`` (index into ``end.gamma_dot``)."""

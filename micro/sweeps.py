@@ -81,6 +81,9 @@ class SweepEntry:
             may make it ahead), or None (``compute`` meshes).
         chunk: rates computed and saved at a time (None: all at once, as when the rates
             share one factorisation).
+        close: called (no arguments) on every rank of the group after the entry's last
+            chunk, or its failure: frees what ``compute`` keeps from chunk to chunk (the
+            strain path's model, whose mesh every rate's path starts from), or None.
     """
 
     label: Any
@@ -91,6 +94,7 @@ class SweepEntry:
     path: Path | None = None
     mesh: Callable | None = None
     chunk: int | None = None
+    close: Callable | None = None
 
 
 class _Serial:
@@ -225,23 +229,27 @@ def run_sweep(entries, rates, *, comm=None, group_size: int | None = None):
                 if failed is not None:
                     raise failed
             held = old.get(e.label)
-            for k, part in enumerate(_chunks(todo[e.label], e.chunk)):
-                res = e.compute(part, group_comm, arrays if k == 0 else None)
-                res.provenance["inputs_key"] = e.key
-                res.provenance["group"] = {"groups": n_groups, "ranks_per_group": gs,
-                                           "meshed_ahead_by_group": ahead.get(e.label)}
-                held = merge_rates(held, res)
-                held.provenance["inputs_key"] = e.key
-                problem = None
-                if group.rank == 0:  # the group's root writes; its failure is the group's
-                    try:
-                        if e.path is not None:
-                            held.save(e.path)
-                    except Exception as err:  # noqa: BLE001
-                        problem = sendable(err)
-                problem = group.bcast(problem, root=0)
-                if problem is not None:
-                    raise problem
+            try:
+                for k, part in enumerate(_chunks(todo[e.label], e.chunk)):
+                    res = e.compute(part, group_comm, arrays if k == 0 else None)
+                    res.provenance["inputs_key"] = e.key
+                    res.provenance["group"] = {"groups": n_groups, "ranks_per_group": gs,
+                                               "meshed_ahead_by_group": ahead.get(e.label)}
+                    held = merge_rates(held, res)
+                    held.provenance["inputs_key"] = e.key
+                    problem = None
+                    if group.rank == 0:  # the group's root writes; its failure is the group's
+                        try:
+                            if e.path is not None:
+                                held.save(e.path)
+                        except Exception as err:  # noqa: BLE001
+                            problem = sendable(err)
+                    problem = group.bcast(problem, root=0)
+                    if problem is not None:
+                        raise problem
+            finally:
+                if e.close is not None:
+                    e.close()
             if group.rank == 0:  # the group's root keeps it
                 mine[e.label] = select_rates(held, rates)
                 computed.append(e.label)

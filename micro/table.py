@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError, MissingFileError
+from .rve_path_result import RVEPathResult  # light: numpy (h5py when a record is read)
 
 __all__ = ["ProcessLawPoints", "RheologyTable", "TableError"]
 
@@ -210,9 +211,11 @@ class RheologyTable:
     # ---------------------------------------------------------------------------------
     @classmethod
     def from_results(cls, results, *, R_f_yield: float = R_F_YIELD, f_move_all: float = F_MOVE_ALL) -> "RheologyTable":
-        """A table from RVE results (:class:`micro.rve.RVEResult`, one per arrangement,
-        the same rates, springs on)."""
-        results = list(results)
+        """A table from RVE results (:class:`micro.rve.RVEResult`, or the strain path's
+        :class:`~micro.rve_path_result.RVEPathResult`, whose end values ``.end`` are
+        tabulated: one per arrangement, the same rates, springs on); the analysis of each
+        run is in ``provenance['runs']``."""
+        results = [r.end if isinstance(r, RVEPathResult) else r for r in results]
         if not results:
             raise TableError("no RVE results to tabulate")
         g = results[0].gamma_dot
