@@ -10,7 +10,9 @@ two-fibre variants through :func:`micro.two_fibre.run_variants`, the RVE arrange
 through :func:`micro.rve.run_arrangements`), with a key made of every input but the
 rates and of the code that computes it; a file holds the rates computed so far, and a
 run computes only the rates it lacks, saving as it goes, so an interrupted sweep
-resumes. A cache file made by other code, or that fails its checks, is computed again
+resumes. The RVE's strain path (``[rve] analysis = "path"``, :mod:`micro.rve_path`) is
+cached and saved one rate at a time, each rate's path being a run of its own; a scene of
+another analysis imports none of the path's modules. A cache file made by other code, or that fails its checks, is computed again
 with a warning, never used. Output files are written atomically; a cache or output folder that cannot be written
 stops the run before any computing, on every rank; a failed run removes the output
 folder it made if nothing was written to it.
@@ -35,6 +37,7 @@ import numpy as np
 
 from micro import melt  # melt laws (fibre scale): the PEEK matrix of the micro experiments
 from micro.collective import on_rank0 as _on_rank0
+from micro.rve_path_result import RVEPathResult  # the strain path's record (light: numpy; no path solver)
 from micro.table import RheologyTable, TableError
 
 from . import laws as shear  # shear laws (tape scale): the tape of the process models
@@ -42,7 +45,7 @@ from .data import shipped_table
 from .intimate_contact import CantorSurface, RectangularSurface, critical_speed
 from .process_window import pass_at, process_window
 from .roller import CompliantRoller, RigidRoller, Tape, roller_pass
-from .scene import Scene, SceneError, expand_rates, load_scene
+from .scene import RVE_PATH_KEYS, Scene, SceneError, expand_rates, load_scene
 from .thin_film import FlowCurve, squeeze_under_gap
 
 __all__ = ["RunResult", "run_scene", "default_cache_dir", "preflight"]
@@ -65,7 +68,9 @@ class RunResult:
     Attributes:
         scene: the validated scene; out: the output folder; status: "ok".
         melt: the melt law's parameters (or None); two_fibre: {variant: TwoFibreResult};
-        rve: [RVEResult] per seed; table: the RheologyTable (or None);
+        rve: per arrangement (seeds, then [rve] packings) the RVEResult, or with
+        ``[rve] analysis = "path"`` the RVEPathResult (its end values ``.end`` an
+        RVEResult, its steps per rate); table: the RheologyTable (or None);
         process: {"passes": {...}, "windows": {...}, "sigma_y": {...}} (or None);
         fe: the FE history (or None);
         computed: what was computed and what came from the cache, per stage;
@@ -187,9 +192,11 @@ def _rve(scene: Scene, law, cache: Path, comm, progress: bool):
     gs = c["group_size"] or (1 if comm is not None and comm.size > 1 else None)
     if gs is not None and comm is not None and comm.size % gs:
         raise SceneError(f"{scene.source}: [rve] group_size = {gs} does not divide the {comm.size} MPI ranks")
+    path = {k: c[k] for k in RVE_PATH_KEYS} if c["analysis"] == "path" else None  # the strain path's controls
     runs, info = run_arrangements(c["seeds"], law=law, rates=expand_rates(c["rates"]), mesh=c["mesh"],
                                   analysis=c["analysis"], n_steps=c["n_steps"], setup_kw=_rve_setup_kw(c),
-                                  cache_dir=cache, group_size=gs, comm=comm, show_progress=progress, cells=cells)
+                                  cache_dir=cache, group_size=gs, comm=comm, show_progress=progress, cells=cells,
+                                  path_controls=path)
     for r, name, p in zip(runs[len(c["seeds"]):], cells, c["packings"]):
         r.provenance["packing"] = {"name": name, "file": str(p)}
     return runs, {**info, "arrangements": list(c["seeds"]) + list(cells)}
@@ -437,7 +444,13 @@ def _run_scene(scene, out_dir, *, cache_dir, comm, progress: bool, report: bool,
         def write_rve():
             from micro.rve import arrangement_file
 
+            # every analysis: rve_seed<N>.h5, the RVEResult; the path also its whole record,
+            # steps included, as rve_path_seed<N>.h5
             for s, r in zip(res.computed["rve"]["arrangements"], res.rve):  # seeds, then [rve] packings by name
+                if isinstance(r, RVEPathResult):
+                    r.save(out / arrangement_file(s, "path"))
+                    res.files.append(out / arrangement_file(s, "path"))
+                    r = r.end
                 r.save(out / arrangement_file(s))
                 res.files.append(out / arrangement_file(s))
 
@@ -458,8 +471,9 @@ def _run_scene(scene, out_dir, *, cache_dir, comm, progress: bool, report: bool,
 
             melt = law
             eta = (lambda g: melt.shear_viscosity(g, strain=0.05)) if hasattr(melt, "shear_viscosity") else None
+            first = res.rve[0].end if isinstance(res.rve[0], RVEPathResult) else res.rve[0]
             _figure(res.files, res.figures_missing, "rve.png",
-                    lambda: plot_rve(res.rve[0], out / "rve.png", table=res.table, eta_melt=eta,
+                    lambda: plot_rve(first, out / "rve.png", table=res.table, eta_melt=eta,
                                      melt_label=f"melt: {melt_description(res.melt)}"))
 
         _on_rank0(comm, write_table)

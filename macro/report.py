@@ -29,6 +29,7 @@ import numpy as np
 
 from micro.io import atomic_path
 from micro.melt import CarreauYasuda, Cross, MultiModeMaxwell, Newtonian  # melt laws (fibre scale)
+from micro.rve_path_result import RVEPathResult  # the strain path's record (light: numpy)
 
 from .effective_scene import EFFECTIVE_SCENE, effective_scene_toml, write_effective_scene
 from .paper_targets import (BAND_RULES, DOC_MELT_DATA, DOC_RVE_RESULTS, DOC_SURFACE, JUDGED_HEAD, PAPER, PAPER_SETUP,
@@ -358,6 +359,7 @@ def _table(res, missing) -> list[str]:
     s = t.summary()
     L = ["## Rheology table", "", f"Source: {res.computed.get('table', '')}; {s['arrangements']} arrangement(s), "
          f"{s['rates']} rates.", ""]
+    L += _analysis_line(t)
     eta0, which = _table_melt(res)
     L += [f"η_RVE is normalised by η₀ = {_fmt(eta0, '{:.4g}')} Pa·s, the zero-shear viscosity of {which}.", ""]
     if sc.table_source() == "rve":
@@ -391,7 +393,63 @@ def _table(res, missing) -> list[str]:
         L += ["Known error: " + " ".join(_known_errors(sc["rve"]["mesh"])), ""]
         if sc["table"]["source"] == "rve":
             L += _figure("rve.png", "RVE", missing)
+        L += _path_curves(res)
     return L
+
+
+#: The strains (1) at which the report gives the strain path's τ_RVE(γ).
+PATH_STRAINS = (0.01, 0.02, 0.03, 0.04, 0.05)
+
+
+def _analysis_line(t) -> list[str]:
+    """Which analysis made the table (from its provenance), and for the strain path its
+    controls (contact, gap fraction)."""
+    runs = [r for r in (getattr(t, "provenance", None) or {}).get("runs", []) or [] if isinstance(r, dict)]
+    kinds = list(dict.fromkeys(str(r.get("analysis", "?")) for r in runs))
+    if not kinds:
+        return ["Analysis: not recorded in the table's provenance.", ""]
+    words = {"quasi-steady": "quasi-steady (the fixed initial packing, the melt in its viscous limit)",
+             "transient": "transient (the fixed initial packing stepped in time with the melt's memory)",
+             "path": "strain path (the packing moved and remeshed step by step to the strain amplitude)"}
+    line = "Analysis that made the table: " + "; ".join(words.get(k, k) for k in kinds)
+    ctl = [((r.get("provenance") or {}).get("path") or {}) for r in runs if r.get("analysis") == "path"]
+    if ctl and ctl[0]:
+        c = ctl[0]
+        line += (f"; contact at the clearance {'on' if c.get('contact') else 'off'}"
+                 + (f" (Coulomb μ = {c['contact_friction']:g})" if c.get("contact") and c.get("contact_friction")
+                    else "") + f", gap fraction per step {c.get('gap_fraction', float('nan')):g}, "
+                 f"{c.get('min_steps', '?')}–{c.get('max_steps', '?')} steps")
+    return [line + ".", ""]
+
+
+def _path_curves(res) -> list[str]:
+    """The strain path's τ_RVE(γ) per rate (mean over the arrangements, each path's
+    steps interpolated linearly in γ), its steps, remeshes and pairs in contact; [] when
+    the RVE did not run along the path."""
+    paths = [r for r in res.rve if isinstance(r, RVEPathResult)]
+    if not paths:
+        return []
+    heads = " | ".join(f"γ = {100 * g:g} %" for g in PATH_STRAINS)
+    L = ["### Along the strain path", "",
+         f"τ_RVE (kPa) against the shear strain γ, the mean of the {len(paths)} arrangement(s) (each path's steps "
+         "interpolated in γ); steps, remeshes and fibre pairs in contact summed over them; f_move at the end.", "",
+         f"| rate (1/s) | {heads} | steps | remeshes | pairs in contact | f_move |",
+         "|---|" + "---|" * (len(PATH_STRAINS) + 4)]
+    for i, rate in enumerate(paths[0].gamma_dot):
+        taus, steps, remeshes, pairs, fm = [], 0, 0, 0, []
+        for p in paths:
+            j = int(np.argmin(np.abs(np.log(p.gamma_dot / rate))))
+            s = p.of_rate(j)
+            taus.append(np.interp(PATH_STRAINS, np.abs(s["gamma"]), s["tau_RVE"]))
+            inf = p.info[j]
+            steps += int(inf.get("steps", 0))
+            remeshes += int(inf.get("remeshes", 0))
+            pairs += len(inf.get("contacts", []))
+            fm.append(float(p.end.f_move[j]))
+        tau = np.mean(taus, axis=0) / 1e3
+        L.append(_row([f"{rate:.3g}"] + [f"{v:.4g}" for v in tau] + [steps, remeshes, pairs,
+                                                                      f"{np.mean(fm):.3f}"]))
+    return L + [""]
 
 
 def _process(res, missing) -> list[str]:

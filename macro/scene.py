@@ -23,7 +23,9 @@ optional, and a stage whose section is absent is not run (nor imported)::
     packings = ["my_packing.csv"]             # optional: packing CSVs of your own, beside the seeds
     rates = "paper"
     springs = true
-    analysis = "quasi-steady"                 # quasi-steady | transient
+    analysis = "quasi-steady"                 # quasi-steady | transient | path
+    contact = true          # path only: fibre contact at the clearance d_cl
+    gap_fraction = 0.25     # path only: the largest change of a gap per step (fraction of it)
 
     [table]
     source = "rve"          # rve (computed from [rve]) | shipped | a path to a table.h5
@@ -69,7 +71,7 @@ from micro.errors import InputError
 from micro.rates import PAPER_RATES  # the paper's 15 rates (1/s), as the micro experiments' defaults
 
 __all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "override", "dump_toml", "builtin_scenes", "builtin_path",
-           "expand_rates", "PAPER_RATES"]
+           "expand_rates", "PAPER_RATES", "RVE_PATH_KEYS"]
 
 
 class SceneError(InputError):
@@ -108,8 +110,14 @@ SCHEMA: dict = {
         "rates": ("rates", "paper", None),
         "springs": ("bool", True, None),
         "F_s": ("float0", 0.01, None),
-        "analysis": ("choice", "quasi-steady", ("quasi-steady", "transient")),
+        "analysis": ("choice", "quasi-steady", ("quasi-steady", "transient", "path")),
         "n_steps": ("int1", 20, None),
+        # the strain path's controls (analysis = "path"; micro.rve_path.RVEPath, the same defaults)
+        "contact": ("bool", False, None),
+        "gap_fraction": ("float+", 0.25, None),
+        "contact_friction": ("float0", 0.0, None),
+        "min_steps": ("int1", 10, None),
+        "max_steps": ("int1", 400, None),
         "loading": ("choice", "platens", ("platens", "periodic")),
         "group_size": ("int", 0, None),  # 0: one rank per arrangement under MPI
     },
@@ -155,6 +163,10 @@ SCHEMA: dict = {
 }
 
 _TOP_SECTIONS = [k for k, v in SCHEMA.items() if isinstance(v, dict)]
+
+#: The [rve] keys that are the strain path's step controls (analysis = "path"), passed to
+#: micro.rve.run_arrangements as ``path_controls`` under the same names.
+RVE_PATH_KEYS = ("contact", "gap_fraction", "contact_friction", "min_steps", "max_steps")
 
 
 def _where(src, path):
@@ -317,6 +329,8 @@ def _cross_check(src, d):
     if "rve" in d and law in ("cross", "carreau-yasuda"):
         raise SceneError(f"{src}: [rve] needs a linear melt law (maxwell or newtonian): the RVE's basis method "
                          f"does not take the shear-thinning {law!r} law ([melt] law)")
+    if "rve" in d:
+        _check_rve_path(src, d["rve"])
     if "table" in d and d["table"]["source"] == "rve" and "rve" not in d:
         raise SceneError(f"{src}: [table] source = \"rve\" needs an [rve] section (or source = \"shipped\" or a path)")
     if "process" in d and "table" not in d:
@@ -349,6 +363,19 @@ def _cross_check(src, d):
     if "fe" in d and d["fe"]["mesh_size"] > 0.5:
         raise SceneError(f"{src}: [fe] mesh_size: the element size in units of the thickness must be ≤ 0.5, got "
                          f"{d['fe']['mesh_size']!r}")
+
+
+def _check_rve_path(src, c):
+    """The strain path's controls in [rve] (used by analysis = "path" only; checked
+    whatever the analysis, so that a scene switched to the path runs)."""
+    if not c["gap_fraction"] < 1:
+        raise SceneError(f"{src}: [rve] gap_fraction: the largest change of a gap per step must be below 1 (a "
+                         f"fraction of the gap), got {c['gap_fraction']!r}")
+    if c["max_steps"] < c["min_steps"]:
+        raise SceneError(f"{src}: [rve] max_steps: must be ≥ min_steps = {c['min_steps']}, got {c['max_steps']!r}")
+    if c["analysis"] == "path" and c["loading"] != "platens":
+        raise SceneError(f"{src}: [rve] analysis = \"path\": the strain path is built for loading = \"platens\" "
+                         f"only, got loading = {c['loading']!r}")
 
 
 def parse_scene(text: str, source: str = "<scene>") -> Scene:
