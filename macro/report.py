@@ -432,7 +432,8 @@ def _path_curves(res) -> list[str]:
     heads = " | ".join(f"γ = {100 * g:g} %" for g in PATH_STRAINS)
     L = ["### Along the strain path", "",
          f"τ_RVE (kPa) against the shear strain γ, the mean of the {len(paths)} arrangement(s) (each path's steps "
-         "interpolated in γ); steps, remeshes and fibre pairs in contact summed over them; f_move at the end.", "",
+         "interpolated linearly in γ, the first step's value below its strain); steps, remeshes and fibre pairs in "
+         "contact summed over them; f_move at the end.", "",
          f"| rate (1/s) | {heads} | steps | remeshes | pairs in contact | f_move |",
          "|---|" + "---|" * (len(PATH_STRAINS) + 4)]
     for i, rate in enumerate(paths[0].gamma_dot):

@@ -213,6 +213,10 @@ def test_builtin_scenes_paper_on_the_path_default_fixed_packing():
     assert paper["rve"]["analysis"] == "path" and paper["rve"]["contact"] is True
     assert "201 s" in paper.data["description"] and "6.4 h" in paper.data["description"]
     assert default["rve"]["analysis"] == "quasi-steady"
+    from macro.scene import RVE_PATH_KEYS, SCHEMA
+
+    full = micro.rve.full_path_controls({})  # the scene's defaults are the path's own
+    assert {k: SCHEMA["rve"][k][1] for k in RVE_PATH_KEYS} == {k: full[k] for k in RVE_PATH_KEYS}
 
 
 def test_the_pipeline_tabulates_a_path_sweep_as_the_path_analysis(small_cells, tmp_path, one_go):
