@@ -12,10 +12,11 @@ rates and of the code that computes it; a file holds the rates computed so far, 
 run computes only the rates it lacks, saving as it goes, so an interrupted sweep
 resumes. The RVE's strain path (``[rve] analysis = "path"``, :mod:`micro.rve_path`) is
 cached and saved one rate at a time, each rate's path being a run of its own; a scene of
-another analysis imports none of the path's modules. A cache file made by other code, or that fails its checks, is computed again
-with a warning, never used. Output files are written atomically; a cache or output folder that cannot be written
-stops the run before any computing, on every rank; a failed run removes the output
-folder it made if nothing was written to it.
+another analysis imports none of the path's modules. A cache file made by other code,
+or that fails its checks, is computed again with a warning, never used. Output files
+are written atomically; a cache or output folder that cannot be written stops the run
+before any computing, on every rank; a failed run removes the output folder it made if
+nothing was written to it.
 
 MPI. Under ``mpiexec -n N`` the RVE arrangements are split over the ranks (groups of
 ``[rve] group_size`` ranks, one by default) and gathered into one table, the same as

@@ -42,8 +42,9 @@ Analyses (``analysis``):
 
 Sweeps: :func:`run_rve` on one packing; :func:`run_arrangements` on several, cached and
 split over MPI (:mod:`micro.sweeps`), in these analyses or along the strain path
-(``analysis="path"``: :class:`micro.rve_path.RVEPath`, imported only then). The parameters live in :mod:`micro.rve_setup`, the
-record of a sweep in :mod:`micro.rve_result`; both are importable from here.
+(``analysis="path"``: :class:`micro.rve_path.RVEPath`, imported only then). The
+parameters live in :mod:`micro.rve_setup`, the record of a sweep in
+:mod:`micro.rve_result`; both are importable from here.
 
 Units: µm, µm/s, 1/s, µN per µm of fibre (the paper's; t = 1 µm nominal thickness), Pa.
 """
@@ -422,8 +423,8 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
 
     ``analysis="path"``: every arrangement sheared along its strain path
     (:class:`micro.rve_path.RVEPath`, one model per arrangement), with the step controls
-    ``path_controls`` (:func:`full_path_controls`: e.g. ``{"contact": True, "gap_fraction": 0.25}``;
-    the rest at their defaults; ``n_steps`` is not used). A rate's path is a run of its
+    ``path_controls`` (:func:`full_path_controls`: e.g. ``{"contact": True,
+    "gap_fraction": 0.25}``; the rest at their defaults; ``n_steps`` is not used). A rate's path is a run of its
     own, so the rates are computed and saved one at a time (``rve_path_seed<N>.h5``, the
     whole :class:`~micro.rve_path_result.RVEPathResult`, steps included): an interrupt
     loses no finished rate. The key covers every control and the code of
@@ -440,9 +441,9 @@ def run_arrangements(seeds, *, law="maxwell", rates=DEFAULT_RATES, mesh=None, an
         takes either).
 
     Raises:
-        ValueError: an unknown analysis, ``path_controls`` given for another analysis, an unknown
-            path control; micro.errors.InputError: a bad control value or a setup the
-            path does not take (both before anything is computed).
+        ValueError: an unknown analysis, ``path_controls`` given for another
+            analysis, an unknown path control; micro.errors.InputError: a bad control
+            value or a setup the path does not take (both before anything is computed).
     """
     from .fe import MPI  # the FE stack, when a sweep runs (importing this module stays light)
 

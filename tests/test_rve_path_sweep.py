@@ -240,11 +240,12 @@ _QUASI = SMALL_CELL + """
 import json, sys
 from macro.pipeline import run_scene
 from macro.scene import parse_scene
-sc = parse_scene('name = "q"\\n[rve]\\nmesh = "coarse"\\nseeds = [0]\\nrates = [0.01, 1.0]\\n[table]\\nsource = "rve"\\n')
+sc = parse_scene('name = "q"\\n[rve]\\nmesh = "coarse"\\nseeds = [0]\\nrates = [0.01, 1.0]\\n'
+                 '[table]\\nsource = "rve"\\n')
 r = run_scene(sc, sys.argv[1], cache_dir=sys.argv[2], progress=False, report=False)
 print(json.dumps({"analysis": r.table.provenance["runs"][0]["analysis"],
-                  "path_modules": sorted(m for m in ("micro.rve_path", "micro.ale", "micro.contact", "micro.rve_contact")
-                                         if m in sys.modules)}))
+                  "path_modules": sorted(m for m in ("micro.rve_path", "micro.ale", "micro.contact",
+                                                     "micro.rve_contact") if m in sys.modules)}))
 """
 
 
@@ -264,7 +265,8 @@ res, info = run_arrangements([0, 1], rates=[0.01, 10.0], analysis="path", out_di
                              path_controls=dict(contact=True, min_steps=4, max_steps=8), group_size=int(sys.argv[1]),
                              show_progress=False)
 if MPI.COMM_WORLD.rank == 0:
-    print(json.dumps({"tau": [r.steps["tau_RVE"].tolist() for r in res], "X": [r.steps["positions"].tolist() for r in res],
+    print(json.dumps({"tau": [r.steps["tau_RVE"].tolist() for r in res],
+                      "X": [r.steps["positions"].tolist() for r in res],
                       "f_move": [r.end.f_move.tolist() for r in res], "contacts": [r.contacts.tolist() for r in res],
                       "groups": [r.provenance["group"]["groups"] for r in res]}))
 """
