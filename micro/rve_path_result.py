@@ -93,7 +93,8 @@ class RVEPathResult:
     def _take(self, parts: list, end_from: "RVEPathResult", provenance: dict) -> "RVEPathResult":
         """A record of the paths ``parts`` ((record, rate index) each, in the new order):
         their end values, step rows, contacts (step rows renumbered) and info; the
-        non-array fields of the end values and the controls from ``end_from``."""
+        non-array fields of the end values and the controls from ``end_from``, and in
+        ``end.wall_s['paths_s']`` the paths' wall times summed (s)."""
         if not parts:
             raise ValueError("an RVE path record holds at least one rate")
         end = {k: np.concatenate([np.asarray(getattr(r.end, k))[i:i + 1] for r, i in parts])
@@ -111,7 +112,9 @@ class RVEPathResult:
             tabs.append(c)
             info.append(dict(r.info[i]))
             n += rows.size
-        out_end = dataclasses.replace(end_from.end, provenance=provenance, **end)
+        # the wall times of the newest run, and the paths' own summed over the rates held
+        wall = dict(end_from.end.wall_s, paths_s=float(sum(float(d.get("wall_s", 0.0)) for d in info)))
+        out_end = dataclasses.replace(end_from.end, provenance=provenance, wall_s=wall, **end)
         return RVEPathResult(out_end, np.concatenate(idx), {k: np.concatenate(v) for k, v in steps.items()},
                              info, dict(end_from.controls), np.concatenate(tabs))
 

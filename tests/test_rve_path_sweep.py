@@ -89,6 +89,7 @@ def test_a_path_record_is_cut_and_joined_by_rate(one_go, tmp_path):
     np.testing.assert_array_equal(rev.of_rate(1)["positions"], r.of_rate(0)["positions"])
     merged = merge_rates(select_rates(r, [0.01]), select_rates(r, [10.0]))
     assert merged.provenance["merged_from"] == {"kept_rates": [0.01], "new_rates": [10.0]}
+    assert merged.end.wall_s["paths_s"] == pytest.approx(sum(i["wall_s"] for i in r.info), rel=1e-12)
     assert list(missing_rates(lo, RATES)) == [10.0]
     merged.save(tmp_path / "p.h5")
     _same(RVEPathResult.load(tmp_path / "p.h5", require_digest=True), r)
