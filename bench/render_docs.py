@@ -550,7 +550,7 @@ def rve_path_ingredients_section() -> list[str]:
          + ", ".join(f"{k}: {len(v)}" for k, v in ing["touched_pairs"].items()) + "). Nothing is fitted. The paper: "
          "γ̇3 ≈ 4 1/s, f_move ≈ 0.25 / 0.63 / 0.955 at 0.01 / 0.5 / 4 1/s, η_RVE/η_PEEK ≈ 10.", "",
          "| row | γ̇3 (1/s) | τ_y,max (kPa) | melt's share | f_move 0.01 / 0.5 / 4 | last movers (seed: rate, fibres) "
-         "| η/η_PEEK at 10 / 100 1/s | pair-rates in contact | wall (s) |", "|---|---|---|---|---|---|---|---|---|"]
+         "| η/η_PEEK at 10 / 100 1/s | pair-rates in contact |", "|---|---|---|---|---|---|---|---|"]
     for name, r in ing["rows"].items():
         fm = r["f_move_at"]
         last = "; ".join(f"{x['seed']}: " + (f"{x['rate_1_per_s']:.3g}, {', '.join(map(str, x['fibres']))}"
@@ -558,10 +558,9 @@ def rve_path_ingredients_section() -> list[str]:
                          for x in r["last_movers"])
         ev = r["eta_over_eta_PEEK_at"]
         pairs = len(ing.get("pairs_in_contact", {}).get(name, [])) if r["analysis"] == "path" else "–"
-        wall = sum(ing["wall_s"].get(name, ing["wall_s"].get("fixed", [0.0])))
         L.append(f"| {name} | {r['rate_y_max_1_per_s']:.3g} | {r['tau_y_max_Pa'] / 1e3:.3g} | "
                  f"{r['melt_share_of_tau_y_max']:.3f} | {fm['0.01']:.3f} / {fm['0.5']:.3f} / {fm['4']:.3f} | {last} | "
-                 f"{ev['10']:.1f} / {ev['100']:.1f} | {pairs} | {wall:.0f} |")
+                 f"{ev['10']:.1f} / {ev['100']:.1f} | {pairs} |")
     failed = {k: v for k, v in ing.get("failed", {}).items() if v}
     for name, v in failed.items():
         L += ["", f"{name}: rates not taken to 5 % (left out of the row): "

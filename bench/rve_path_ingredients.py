@@ -32,11 +32,12 @@ docs/results/rve.md).
 
 import argparse
 import inspect
+import json
 import math
 import time
 from dataclasses import replace
 
-from _common import finish, machine, peak_rss_mb  # first: micro sets one BLAS thread per MPI rank before numpy loads
+from _common import RESULTS, finish, machine, peak_rss_mb  # first: micro sets one BLAS thread per MPI rank before numpy loads
 from _rve_rows import summarise
 import numpy as np
 
@@ -51,7 +52,8 @@ p = argparse.ArgumentParser()
 p.add_argument("--seeds", type=int, nargs="+", default=[0])
 p.add_argument("--mesh", default="coarse")
 p.add_argument("--touch", type=float, default=0.1, help="µm: pairs closer than this start in contact")
-p.add_argument("--rows", nargs="+", default=None, help="only these rows (their names)")
+p.add_argument("--rows", nargs="+", default=None,
+               help="only these path rows (their names); they replace their rows in the result file, the others kept")
 args = p.parse_args()
 world = MPI.COMM_WORLD
 say = print if world.rank == 0 else (lambda *a, **k: None)
@@ -186,6 +188,15 @@ def main():
                "peak_rss_mb": peak_rss_mb(), "machine": machine(), "versions": versions(),
                "paper": {"rate_y_max_1_per_s": 4.0, "f_move_at": {"0.01": 0.25, "0.5": 0.63, "4": 0.955},
                          "eta_over_eta_PEEK": 10.0}}
+    old = RESULTS / "rve_path_ingredients.json"
+    if args.rows and old.exists() and world.rank == 0:  # a partial run replaces its own rows only
+        prev = json.loads(old.read_text())
+        if prev.get("seeds") == args.seeds and prev.get("mesh") == args.mesh:
+            for key in ("rows", "failed", "pairs_in_contact", "wall_s"):
+                merged = dict(prev.get(key, {}))
+                merged.update(figures.get(key, {}))
+                figures[key] = merged
+            figures["memory_row"] = prev.get("memory_row") or HAS_MEMORY
     finish("rve_path_ingredients", figures, rank=world.rank)
 
 
