@@ -477,6 +477,70 @@ class FibreFlowSolver:
                  ", ".join(f"{k} {v:.2f} s" for k, v in self.basis_timings.items()))
         return LinearBasis(list(columns), eta, force, fp, force - fp, macro, press, self._pressure_weights(), wall)
 
+    def history_response(self, stresses) -> list:
+        """The melt's response to a history stress with every fibre at rest: one extra
+        right-hand side per entry of ``stresses`` on the factorisation of the last
+        :meth:`linear_basis` (a Maxwell law in its relaxed limit, viscosity η_0), for a
+        scheme that carries the mode stresses itself (the RVE path with memory,
+        :mod:`micro.rve_path_memory`).
+
+        Each entry is a list of DG functions, one per Maxwell mode (in the modes' space,
+        scaled as the forms scale a stress: τ/η_0, 1/s); the history term of the momentum
+        equation is then Σ_i τ_i (the modes' coefficients a_i = 1 for this solve). The
+        fibre velocities and the macroscopic gradient are zero.
+
+        Returns per entry a dict: 'force', 'force_pressure', 'force_viscous' (n_fibres, 3)
+        melt force on every fibre (µN per µm; the viscous part includes the history
+        stress's traction), 'pressure' (Pa, at the owned P1 pressure dofs, as
+        :attr:`LinearBasis.pressure`), 'macro' (2, 2) Pa (NaN where a side is not periodic),
+        'velocity' (the melt velocity at the local dofs of the collapsed velocity space,
+        µm/s, flat). The state, the modes' coefficients (relaxed) and their stresses
+        (zero) are as :meth:`linear_basis` leaves them afterwards, and so is the
+        factorisation: the basis's numbers do not change.
+
+        Raises:
+            TypeError: the law has no Maxwell modes.
+            RuntimeError: no factorisation of the relaxed law (call :meth:`linear_basis`
+                first on this configuration).
+        """
+        fm = self.forms
+        if not fm.modes:
+            raise TypeError("history_response() needs a Maxwell law (its modes carry the history)")
+        fm.set_relaxed()
+        if self._key != ("linear", self._dt_key()):
+            raise RuntimeError("history_response() solves on the factorisation of the last linear_basis(); "
+                               "call linear_basis() on this configuration first")
+        if not hasattr(self, "_vmap"):
+            self._vmap = collapse_map(fm.W.sub(0))[1]
+        Vp, pmap = self._pressure_dofs()
+        out = []
+        try:
+            for m in fm.modes:  # the history Σ τ_i on the right-hand side; the viscosity stays relaxed
+                m["a"].value = 1.0
+            for entry in stresses:
+                if len(entry) != len(fm.modes):
+                    raise ValueError(f"history_response: {len(entry)} stresses given for {len(fm.modes)} modes")
+                for m, tau in zip(fm.modes, entry):
+                    m["tau"].x.array[:] = tau.x.array
+                self.x.set(0.0)
+                self.U, self.G = np.zeros((self.n_fibres, 3)), np.zeros((2, 2))
+                self._sync()
+                if self._residual() > 0.0:
+                    self._solve_reduced("history response")
+                    self._step(1.0)
+                f = self.forces()
+                out.append(dict(force=f["total"], force_pressure=f["pressure"], force_viscous=f["viscous"],
+                                pressure=fm.eta_ref * fm.w.x.array[pmap], macro=self.macro_stress(),
+                                velocity=fm.w.x.array[self._vmap].copy()))
+        finally:
+            for m in fm.modes:
+                m["tau"].x.array[:] = 0.0
+            fm.set_relaxed()
+            self.x.set(0.0)
+            self._sync()
+            self.U, self.G = np.zeros((self.n_fibres, 3)), np.zeros((2, 2))
+        return out
+
     def _lift_members(self, spec) -> list:
         """The lift of one basis column as (sparse lift, weight) pairs: a fibre unknown
         (k, d), a rigid group [(k, d), ...] moving together, or ("G", a, b), a unit

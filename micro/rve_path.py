@@ -92,13 +92,13 @@ class _Mesh:
     """One mesh of the path: the meshed packing, its melt solver and its motion, and the
     fibre positions (µm, unwrapped) it was meshed at."""
 
-    def __init__(self, cell, spec, law, comm, X_ref, min_area_ratio):
+    def __init__(self, cell, spec, law, comm, X_ref, min_area_ratio, ghost_facets=False):
         from .ale import RigidFibreMotion
         from .fibre_flow import FibreFlowSolver
         from .mesh import mesh_cell
 
         t0 = time.perf_counter()
-        self.cm = mesh_cell(cell, spec, comm=comm)
+        self.cm = mesh_cell(cell, spec, comm=comm, ghost_facets=ghost_facets)
         self.solver = FibreFlowSolver(self.cm, law)
         self.motion = RigidFibreMotion(self.cm, min_area_ratio=min_area_ratio)
         self.X_ref = np.array(X_ref, dtype=float)
@@ -132,17 +132,23 @@ class RVEPath:
             d_cl (1 + margin) enter the step's problem (default 0.5).
         contact_friction: μ, Coulomb friction at fibre–fibre contacts (default 0:
             frictionless; the sides are frictionless).
+        memory: carry the Maxwell modes' stresses along the path (issue 15 item 4,
+            :mod:`micro.rve_path_memory`): True for the law's
+            :class:`~micro.rve_path_memory.PathMemory`, or such an object of one's own (a
+            subclass for another melt law); False (default): the quasi-steady melt, as
+            before.
         comm: MPI communicator (default COMM_WORLD).
 
     Raises:
-        InputError: a periodic loading (not built for the path), bad step controls.
+        InputError: a periodic loading (not built for the path), bad step controls, memory
+            with a law that has no Maxwell modes.
         TypeError: a shear-thinning melt law.
     """
 
     def __init__(self, setup: RVESetup | None = None, *, law="maxwell", mesh=None, gap_fraction: float = 0.25,
                  min_steps: int = 10, max_steps: int = 400, remesh_area_ratio: float = 0.5,
                  min_area_ratio: float = 0.2, contact: bool = False, contact_margin: float = 0.5,
-                 contact_friction: float = 0.0, comm=None):
+                 contact_friction: float = 0.0, memory=False, comm=None):
         from .rve import _mesh_spec
 
         self.setup = RVESetup() if setup is None else setup
@@ -171,6 +177,14 @@ class RVEPath:
         self.contact_margin = positive("contact_margin", contact_margin)
         self.contact_friction = positive("contact_friction", contact_friction, allow_zero=True)
         self.comm = comm
+        # [memory] the modes carried along the path (micro.rve_path_memory), or None: quasi-steady
+        if memory is not False:
+            from .rve_path_memory import PathMemory  # the FE stack: only a path with memory needs it here
+
+            memory = PathMemory(self.law) if memory is True else memory
+        if memory is not False and not isinstance(memory, PathMemory):
+            raise InputError(f"memory must be True, False or a micro.rve_path_memory.PathMemory, got {memory!r}")
+        self._mem = memory or None
         cell = self.setup.cell
         self.X0 = np.array([[f.x, f.y] for f in cell.fibres])
         self.radii = np.array([f.r for f in cell.fibres])
@@ -196,7 +210,8 @@ class RVEPath:
             from .fe import MPI
 
             self.comm = self.comm or MPI.COMM_WORLD
-            self._mesh0 = _Mesh(self.setup.cell, self.mesh_spec, self.law, self.comm, self.X0, self.min_area_ratio)
+            self._mesh0 = _Mesh(self.setup.cell, self.mesh_spec, self.law, self.comm, self.X0, self.min_area_ratio,
+                                ghost_facets=self._mem is not None)
             self.mesh_info = dict(self._mesh0.cm.info, dofs=self._mesh0.dofs, preset=self.mesh_name)
         return self._mesh0
 
@@ -205,23 +220,31 @@ class RVEPath:
         c = self.setup.cell
         fibres = tuple(Fibre(float(x % c.Lx), float(y), f.d) for (x, y), f in zip(X, c.fibres))
         cell = PeriodicCell(c.Lx, c.Ly, fibres, c.periodic, c.clearance)
-        return _Mesh(cell, self.mesh_spec, self.law, self.comm, X, self.min_area_ratio)
+        return _Mesh(cell, self.mesh_spec, self.law, self.comm, X, self.min_area_ratio,
+                     ghost_facets=self._mem is not None)
 
-    def _place(self, m: _Mesh, X) -> tuple[_Mesh, bool, tuple]:
+    def _place(self, m: _Mesh, X, carry=None) -> tuple[_Mesh, bool, tuple]:
         """The mesh moved to positions ``X``, or a new one if the motion would pass the
-        remesh threshold: (mesh, remeshed, area ratios)."""
+        remesh threshold: (mesh, remeshed, area ratios). ``carry`` (with memory): the
+        step's (Δt, step, γ), for the modes' transport."""
         shift = X - m.X_ref
         D = m.motion.displacement(shift)
         lo, hi = m.motion.area_ratios(D)
         q = self.remesh_area_ratio
         if lo < q or hi > 1.0 / q:
+            new = None
+            if self._mem is not None and carry is not None:  # [memory] onto the new mesh before the old one goes
+                new = self._remesh(X)
+                self._mem.remesh(m, shift, D, new, *carry)
             if m is not self._mesh0:
                 m.destroy()
             else:
                 m.motion.restore()
-            m = self._remesh(X)
+            m = self._remesh(X) if new is None else new
             return m, True, (1.0, 1.0)
         m.motion.move_to(shift, D)
+        if self._mem is not None and carry is not None:  # [memory] the modes carried with the moved mesh
+            self._mem.advect(m, carry[0])
         return m, False, (lo, hi)
 
     def _velocities(self, c) -> np.ndarray:
@@ -261,6 +284,12 @@ class RVEPath:
         st = self.setup
         strain = st.strain if strain is None else positive("strain", strain)
         m0 = self._first_mesh()
+        mem = self._mem
+        if mem is not None:  # [memory] from rest on the first mesh
+            if start is not None:
+                raise InputError("a path with memory starts from rest: continuing from 'start' would need the "
+                                 "earlier path's mode stresses, which are not carried over")
+            mem.start(m0)
         comm = self.comm
         t_all = time.perf_counter()
         cols = self.cols
@@ -295,19 +324,24 @@ class RVEPath:
                 t_fact = m.solver.basis_timings.get("factorise", float("nan"))
                 M = resistance_matrix(b, cols)
                 e = self.law.eta0 / b.eta
+                M_dt = M
+                if mem is not None:  # [memory] the history columns of this step
+                    mem.history(m, b.eta)
                 dt = min(dt_max, t_end - t, 2.0 * dt_prev if dt_prev else dt_max)
                 for _ in range(30):
                     kappa = st.F_s / st.spring_travel * dt if elastic else None
+                    if mem is not None:  # [memory] the step's viscosity and its history force, for this Δt
+                        e, M_dt = mem.driver_matrix(M, cols, dt, c0)
                     if self.contact:  # the step Δ = α V + β of AB2 (Euler first)
                         alpha = dt if V_prev is None else dt * (1 + 0.5 * dt / dt_prev)
                         beta = np.zeros_like(X) if V_prev is None else -0.5 * dt * dt / dt_prev * V_prev
-                        cs, err = self._contact_solve(cstep, st, M, e, c0, kappa, z if kappa is not None else None,
+                        cs, err = self._contact_solve(cstep, st, M_dt, e, c0, kappa, z if kappa is not None else None,
                                                       X, alpha, beta, self._velocities, carried)
                         if err is not None:
                             raise ClearanceError(f"RVE path at {rate:g} 1/s, strain γ = {rate * (t + dt):.4g}: {err}")
                         U_f, s_f, sliding = cs["U"], cs["spring"], cs["sliding"]
                     else:
-                        U_f, s_f, sliding = free_velocities(st, M, e, e * c0, np.zeros(n - 1), kappa,
+                        U_f, s_f, sliding = free_velocities(st, M_dt, e, e * c0, np.zeros(n - 1), kappa,
                                                             z if kappa is not None else None)
                     c = np.concatenate([[c0], U_f])
                     V = self._velocities(c)
@@ -347,8 +381,10 @@ class RVEPath:
                 moved |= sliding
                 X_new = X + inc
                 disp = np.concatenate([[0.0], [(X_new - Xs)[k, d] for (k, d) in cols[1:]]])
-                w_eff = e * c
-                meas = measure(st, b, cols, w_eff, c, z, disp, moved, sliding, c0, t + dt, rate)
+                w_eff, b_m = e * c, b
+                if mem is not None:  # [memory] the history column in the measurement
+                    b_m, w_eff = mem.basis_with_history(b, dt, w_eff)
+                meas = measure(st, b_m, cols, w_eff, c, z, disp, moved, sliding, c0, t + dt, rate)
                 fc, n_touch = np.zeros((nf, 2)), 0
                 if self.contact:
                     tch = cs["touching"]
@@ -368,12 +404,16 @@ class RVEPath:
                             float(np.abs(fc).max(initial=0.0)), 1e-300)
                 last = t + dt >= t_end * (1 - 1e-12)
                 if last:
-                    stats = pressure_stats(comm, b, w_eff, st.loading)
+                    stats = pressure_stats(comm, b_m, w_eff, st.loading)
                     end = dict(meas, pressure_stats=stats, c=c, sliding=sliding)
                 X, V_prev, dt_prev, t = X_new, V, dt, t + dt
                 g_old = g_new
                 if not last:
-                    m, remeshed, ratio = self._place(m, X)
+                    carry = None
+                    if mem is not None:  # [memory] the modes' step, carried with the mesh in _place
+                        mem.update(m, V, dt)
+                        carry = (dt, len(rows["dt"]), sign * gam)
+                    m, remeshed, ratio = self._place(m, X, carry)
                     remeshes += int(remeshed)
                 else:
                     remeshed = False
@@ -389,6 +429,7 @@ class RVEPath:
                              ("tau_contact", tau_c)):
                     rows[k].append(v)
                 bar.update(dt)
+        mem_record = mem.end() if mem is not None else None  # [memory] the fields of later meshes freed
         if m is not self._mesh0:
             m.destroy()
         else:
@@ -406,7 +447,8 @@ class RVEPath:
             d["force_end"] = float(touching_end.get(k, 0.0))
         return dict(steps=steps, end=end, state=dict(X=X, z=z, moved=moved), remeshes=remeshes,
                     floor_steps=floor_steps, t_end=t_end, c0=c0, wall_s=time.perf_counter() - t_all,
-                    contacts=np.array(contacts, dtype=float).reshape(-1, 4), contact_pairs=list(pairs.values()))
+                    contacts=np.array(contacts, dtype=float).reshape(-1, 4), contact_pairs=list(pairs.values()),
+                    memory=mem_record)
 
     def _contact_solve(self, cstep, *args):
         """:meth:`~micro.rve_contact.ContactStep.solve` on rank 0, its result (or the reason
@@ -448,18 +490,24 @@ class RVEPath:
             info.append(dict(rate=float(rate), steps=int(p["steps"]["dt"].size), remeshes=p["remeshes"],
                              contacts=p["contact_pairs"], tau_contact_end=float(p["steps"]["tau_contact"][-1]),
                              floor_steps=p["floor_steps"], wall_s=p["wall_s"]))
+            if p["memory"] is not None:  # [memory] the transfers at the remeshes, the advection's sub-steps
+                info[-1]["memory"] = p["memory"]
         wall = dict(total_s=time.perf_counter() - t0, mesh_s=self._mesh0.wall_s)
         controls = dict(gap_fraction=self.gap_fraction, min_steps=self.min_steps, max_steps=self.max_steps,
                         remesh_area_ratio=self.remesh_area_ratio, min_area_ratio=self.min_area_ratio,
                         contact=self.contact, contact_margin=self.contact_margin,
                         contact_friction=self.contact_friction,
                         stepper="AB2 (Euler first step)")
+        if self._mem is not None:  # [memory]
+            controls["memory"] = type(self._mem).__name__
         end = RVEResult(setup=st.describe(), law=self.law.parameters(), analysis="path", gamma_dot=rates,
                         dP_req=st.dP_req, mesh=dict(self.mesh_info, spec=self.mesh_spec.__dict__),
                         provenance=provenance(self.comm, path=controls), wall_s=wall, **out)
         return RVEPathResult.from_steps(end, steps, info, controls, contacts)
 
     def close(self) -> None:
+        if self._mem is not None:  # [memory]
+            self._mem.close()
         if self._mesh0 is not None:
             self._mesh0.destroy()
             self._mesh0 = None
