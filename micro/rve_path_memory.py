@@ -52,6 +52,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -63,7 +64,9 @@ from .fe import MPI, collapse_map
 from .melt import MultiModeMaxwell
 from .rve_balance import resistance_matrix
 
-import ufl  # noqa: E402  (after the guarded dolfinx import of micro.fe)
+import basix  # noqa: E402  (after the guarded dolfinx import of micro.fe)
+import basix.ufl  # noqa: E402
+import ufl  # noqa: E402
 from dolfinx import fem  # noqa: E402
 
 __all__ = ["PathMemory"]
@@ -98,6 +101,14 @@ class _Fields:
         self._int = [[fem.form(self._f[i, j] * dx) for j in range(2)] for i in range(2)]
         self._sq = fem.form(ufl.inner(self._f, self._f) * dx)
         self.area = m.solver.forms.area
+        # the same DG1 polynomials with interior interpolation points (integral moments on
+        # Legendre polynomials): a field from another mesh is sampled inside the cells,
+        # not at the vertices, where a discontinuous field has one value per cell
+        msh = m.cm.mesh
+        self.L = fem.functionspace(msh, basix.ufl.element("Lagrange", msh.basix_cell(), 1,
+                                                          lagrange_variant=basix.LagrangeVariant.legendre,
+                                                          discontinuous=True, shape=(2, 2)))
+        self.tmp = fem.Function(self.L)
 
     def integral(self, f) -> np.ndarray:
         """∫ f dx over the melt (2 × 2; the field's units × µm²)."""
@@ -258,23 +269,23 @@ class PathMemory:
             self._D_before = m_old.motion.D.copy()  # w = 0
         self.advect(m_old, dt)
         old = self.f
+        t0 = time.perf_counter()
         new = _Fields(m_new, self.n_modes, self.cfl)
         d_int, rt = 0.0, 0.0
-        to_new = _interpolation(new.S, old.S)
-        to_old = _interpolation(old.S, new.S)
+        to_new = _interpolation(new.L, old.S)
+        to_old = _interpolation(old.L, new.S)
         back = fem.Function(old.S)
         for t_old, t_new in zip(old.tau, new.tau):
-            t_new.interpolate_nonmatching(t_old, *to_new)
-            t_new.x.scatter_forward()
-            back.interpolate_nonmatching(t_new, *to_old)
-            back.x.scatter_forward()
+            _carry(t_old, t_new, new.tmp, to_new)
+            _carry(t_new, back, old.tmp, to_old)
             nrm = old.norm(t_old)
             if nrm > 0:
                 d_int = max(d_int, float(np.linalg.norm(new.integral(t_new) - old.integral(t_old)))
                             / (math.sqrt(old.area) * nrm))
                 back.x.array[:] -= t_old.x.array
                 rt = max(rt, old.norm(back) / nrm)
-        rec = dict(step=int(step), gamma=float(gamma), integral_change=d_int, round_trip_L2=rt, moved=moved)
+        rec = dict(step=int(step), gamma=float(gamma), integral_change=d_int, round_trip_L2=rt, moved=moved,
+                   wall_s=time.perf_counter() - t0)
         self.transfers.append(rec)
         log.info("RVE path with memory: modes transferred at γ = %.4g: integral change %.3g, round trip %.3g",
                  gamma, d_int, rt)
@@ -297,10 +308,21 @@ class PathMemory:
             self._first = self.f = None
 
 
+def _carry(f_from, f_to, tmp, data) -> None:
+    """``f_to`` (a DG1 field) ← ``f_from`` (a field on another mesh), sampled at the
+    interior points of ``tmp``'s space on ``f_to``'s mesh, then interpolated cell by cell
+    (the same polynomials: exact)."""
+    tmp.x.array[:] = 0.0
+    tmp.interpolate_nonmatching(f_from, *data)
+    tmp.x.scatter_forward()
+    f_to.interpolate(tmp)
+    f_to.x.scatter_forward()
+
+
 def _interpolation(V_to, V_from):
     """(cells, interpolation data) for ``Function.interpolate_nonmatching`` onto every
     local cell of ``V_to``'s mesh from ``V_from`` (DOLFINx 0.11)."""
     msh = V_to.mesh
     im = msh.topology.index_map(msh.topology.dim)
-    cells = np.arange(im.size_local + im.num_ghosts, dtype=np.int32)
-    return cells, fem.create_interpolation_data(V_to, V_from, cells, padding=1e-8)
+    cells = np.arange(im.size_local, dtype=np.int32)
+    return cells, fem.create_interpolation_data(V_to, V_from, cells, padding=1e-3)
