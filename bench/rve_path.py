@@ -5,6 +5,12 @@ transient (elastic springs) analyses on the same mesh.
     .venv/bin/python bench/rve_path.py [--rates 0.01 1] [--seed 0] [--mesh coarse] [--no-contact]
                                        [--contact-friction 0.05]
     .venv/bin/mpiexec -n 2 .venv/bin/python bench/rve_path.py     # the rates split over the ranks
+    .venv/bin/mpiexec -n 2 .venv/bin/python bench/rve_path.py --memory  # also the path with the melt's memory
+
+``--memory`` also runs every rate along the path with the Maxwell modes' memory
+(``RVEPath(memory=True)``, :mod:`micro.rve_path_memory`): the row "path + memory" beside
+"path", the transfers of the modes at the remeshes per rate, written to
+bench/results/rve_path_memory.json (the default run's file is left alone).
 
 Fibre contact at the clearance is on (``RVEPath(contact=True)``); ``--no-contact`` runs
 the path without it, where a rate whose gaps would close below d_cl is recorded and
@@ -39,6 +45,7 @@ p.add_argument("--mesh", default="coarse")
 p.add_argument("--steps", type=int, default=20, help="time steps of the fixed-packing transient")
 p.add_argument("--no-contact", action="store_true", help="the path without fibre contact (ClearanceError)")
 p.add_argument("--contact-friction", type=float, default=0.0, help="μ, Coulomb friction at fibre contacts")
+p.add_argument("--memory", action="store_true", help="also the path with the melt's memory (the Maxwell modes)")
 args = p.parse_args()
 world = MPI.COMM_WORLD
 say = print if world.rank == 0 else (lambda *a, **k: None)
@@ -67,27 +74,42 @@ def summary(res) -> dict:
 mine = rates[world.rank::world.size]
 t0 = time.perf_counter()
 setup = RVESetup(seed=args.seed)
-model = RVEPath(setup, law="maxwell", mesh=args.mesh, contact=not args.no_contact,
-                contact_friction=args.contact_friction, comm=MPI.COMM_SELF)
-done, failed = [], []
-for rate in mine:  # a rate whose gaps would close below d_cl and that contact did not hold: recorded, skipped
-    try:
-        done.append(model.run([rate], show_progress=False))
-    except ClearanceError as e:
-        failed.append({"rate_1_per_s": float(rate), "error": str(e)})
-model.close()
-res = None
-for r in done:  # the contacts' step rows shift by the steps before them
-    res = r if res is None else RVEPathResult(merge_rates(res.end, r.end), np.concatenate(
-        [res.rate_index, r.rate_index + res.end.gamma_dot.size]), {k: np.concatenate([res.steps[k], r.steps[k]])
-                                                                   for k in res.steps}, res.info + r.info, res.controls,
-                                              np.concatenate([res.contacts, r.contacts + [res.rate_index.size, 0, 0,
-                                                                                          0]]))
+
+
+def run_paths(memory: bool):
+    """This rank's rates along the path: (its joined RVEPathResult or None, the rates not
+    run to 5 %)."""
+    model = RVEPath(setup, law="maxwell", mesh=args.mesh, contact=not args.no_contact,
+                    contact_friction=args.contact_friction, memory=memory, comm=MPI.COMM_SELF)
+    done, failed = [], []
+    for rate in mine:  # a rate whose gaps would close below d_cl and that contact did not hold: recorded, skipped
+        try:
+            done.append(model.run([rate], show_progress=False))
+        except ClearanceError as e:
+            failed.append({"rate_1_per_s": float(rate), "error": str(e)})
+    model.close()
+    res = None
+    for r in done:  # the contacts' step rows shift by the steps before them
+        res = r if res is None else RVEPathResult(merge_rates(res.end, r.end), np.concatenate(
+            [res.rate_index, r.rate_index + res.end.gamma_dot.size]), {k: np.concatenate([res.steps[k], r.steps[k]])
+                                                                       for k in res.steps}, res.info + r.info,
+                                                  res.controls, np.concatenate([res.contacts, r.contacts + [
+                                                      res.rate_index.size, 0, 0, 0]]))
+    return res, failed
+
+
+res, failed = run_paths(False)
 failed = sum(world.allgather(failed), [])
 wall_mine = time.perf_counter() - t0
 parts = world.gather(res, root=0)
 walls = world.gather(wall_mine, root=0)
 wall_path = time.perf_counter() - t0
+if args.memory:  # the same rates with the melt's memory
+    t_m = time.perf_counter()
+    res_m, failed_m = run_paths(True)
+    failed_m = sum(world.allgather(failed_m), [])
+    parts_m = world.gather(res_m, root=0)
+    wall_memory = time.perf_counter() - t_m
 if world.rank == 0:
     parts = [r for r in parts if r is not None]
     end = parts[0].end
@@ -132,6 +154,26 @@ if world.rank == 0:
     fixed.close()
     wall_fixed = time.perf_counter() - t1
     rows = {"path": summary(end), "fixed_quasi_steady": summary(qs), f"fixed_transient_{args.steps}_steps": summary(tr)}
+    memory = None
+    if args.memory:
+        parts_m = [r for r in parts_m if r is not None]
+        end_m = parts_m[0].end
+        for r in parts_m[1:]:
+            end_m = merge_rates(end_m, r.end)
+        rows["path + memory"] = summary(end_m)
+        per_rate_m = sorted((dict(i) for r in parts_m for i in r.info), key=lambda d: d["rate"])
+        transfers = [dict(rate_1_per_s=d["rate"], **t) for d in per_rate_m for t in d["memory"]["transfers"]]
+        for d in per_rate_m:
+            say(f"{d['rate']:8.3g} 1/s with memory: {d['steps']:3d} steps, {d['remeshes']} remeshes, "
+                f"{d['wall_s']:.1f} s, {d['memory']['advection_substeps']} advection sub-steps"
+                + "".join(f"; transfer at γ = {t['gamma']:.3g}: ∫τ change {t['integral_change']:.2g}, round trip "
+                          f"L2 {t['round_trip_L2']:.2g}" for t in d["memory"]["transfers"]))
+        for f in failed_m:
+            say(f"{f['rate_1_per_s']:8.3g} 1/s with memory: not run to 5 %: {f['error']}")
+        memory = {"wall_s": wall_memory, "per_rate": per_rate_m, "rates_needing_contact": failed_m,
+                  "transfers": transfers,
+                  "transfer_max": {k: max((t[k] for t in transfers), default=0.0)
+                                   for k in ("integral_change", "round_trip_L2")}}
     coarse = RESULTS / "rve_path.json"
     estimate = None
     if args.mesh != "coarse" and coarse.exists():  # the table's cost at this mesh, from the coarse run's steps
@@ -162,9 +204,11 @@ if world.rank == 0:
                                                     "max": float(step_walls.max()) / t_floor},
                "targets": {"wall_s": 180.0, "step_cost_over_assembly_lu": 2.0},
                "controls": parts[0].controls, "analyses": rows, "table_cost_estimate": estimate,
+               **({"memory": memory} if args.memory else {}),
                "paper": {"rate_y_max_1_per_s": 4.0, "f_move_at_0.5": 0.63},
                "machine": machine(), "versions": versions()}
     # the default run (coarse mesh, the paper's rates) is the one the docs render; any other
     # writes beside it, named by its mesh and its number of rates
     full = args.mesh == "coarse" and np.array_equal(np.sort(rates), np.sort(np.asarray(PAPER_RATES)))
-    finish("rve_path" if full else f"rve_path_{args.mesh}_{rates.size}_rates", figures)
+    name = "rve_path_memory" if args.memory else "rve_path"
+    finish(name if full else f"{name}_{args.mesh}_{rates.size}_rates", figures)
