@@ -31,6 +31,11 @@ What a step does (:meth:`RVEPath.path`):
   carries no state from step to step (its stress is that of the current velocities), so
   nothing is transferred to the new mesh; the springs' forces and the fibres' positions
   and velocities are the fibres' own and carry over.
+* the melt's memory (``memory=True``; issue 15 item 4): the Maxwell modes' stresses are
+  carried as fields on the moving mesh, advected by the melt's velocity relative to the
+  mesh, enter each step's solve as one extra right-hand side on the basis's
+  factorisation, and are transferred (and the transfer measured) at a remesh:
+  :mod:`micro.rve_path_memory`.
 
 * fibre contact at the clearance (``contact=True``; issue 15 item 2): the pairs within
   d_cl (1 + ``contact_margin``) enter the step's stick/slip problem as constraints that
@@ -45,8 +50,8 @@ Without contact (``contact=False``, the default, as before) a gap that would fal
 the clearance d_cl raises :class:`ClearanceError`; with it only a gap the constraints
 cannot hold does (a pair of fibres whose motions are both prescribed, or constraints that
 admit no motion together). The melt is quasi-steady (the Maxwell law
-relaxed, η₀, or a Newtonian law); a shear-thinning law is refused as the fixed-packing RVE
-refuses it. The values at the end of the path (γ = ``setup.strain``) are those of the last
+relaxed, η₀, or a Newtonian law) unless ``memory`` is on; a shear-thinning law is refused
+as the fixed-packing RVE refuses it. The values at the end of the path (γ = ``setup.strain``) are those of the last
 step's solve, made on the packing at that step's start (within ``gap_fraction`` of the
 end packing), in the per-rate form of :class:`~micro.rve_result.RVEResult` with
 ``analysis="path"``, which :meth:`~micro.table.RheologyTable.from_results` takes.
@@ -229,13 +234,15 @@ class RVEPath:
         step's (Δt, step, γ), for the modes' transport."""
         shift = X - m.X_ref
         D = m.motion.displacement(shift)
+        if self._mem is not None and carry is not None:  # [memory] the modes carried by u − w over the step
+            self._mem.advect(m, D, carry[0])
         lo, hi = m.motion.area_ratios(D)
         q = self.remesh_area_ratio
         if lo < q or hi > 1.0 / q:
             new = None
             if self._mem is not None and carry is not None:  # [memory] onto the new mesh before the old one goes
                 new = self._remesh(X)
-                self._mem.remesh(m, shift, D, new, *carry)
+                self._mem.remesh(m, shift, D, new, *carry[1:])
             if m is not self._mesh0:
                 m.destroy()
             else:
@@ -243,8 +250,6 @@ class RVEPath:
             m = self._remesh(X) if new is None else new
             return m, True, (1.0, 1.0)
         m.motion.move_to(shift, D)
-        if self._mem is not None and carry is not None:  # [memory] the modes carried with the moved mesh
-            self._mem.advect(m, carry[0])
         return m, False, (lo, hi)
 
     def _velocities(self, c) -> np.ndarray:
@@ -326,7 +331,7 @@ class RVEPath:
                 e = self.law.eta0 / b.eta
                 M_dt = M
                 if mem is not None:  # [memory] the history columns of this step
-                    mem.history(m, b.eta)
+                    mem.history(m, b)
                 dt = min(dt_max, t_end - t, 2.0 * dt_prev if dt_prev else dt_max)
                 for _ in range(30):
                     kappa = st.F_s / st.spring_travel * dt if elastic else None

@@ -25,14 +25,16 @@ through a basis with the history column appended (weight 1).
 Transport. The fields live in the modes' discontinuous P1 space of the mesh; the mesh
 moves with the fibres (:class:`~micro.ale.RigidFibreMotion`), and a DG dof rides with its
 node. After the step's solve (on the mesh at the step's start) and the mode update, the
-mesh is moved to the step's end and the fields are advected over Δt by the melt's
-velocity relative to the mesh, β = u^{n+1} − w, w = (the nodes' displacement over the
-step)/Δt, with :class:`~micro.advection.PeriodicDGAdvection` (upwind DG, SSP-RK2, CFL
-sub-steps, growth guard); first order in Δt with the step, as the spring update is.
+fields are advected over Δt, on that mesh, by the melt's velocity relative to the mesh's
+coming motion, β = u^{n+1} − w, w = (the nodes' displacement over the step)/Δt, with
+:class:`~micro.advection.PeriodicDGAdvection` (upwind DG, SSP-RK2, CFL sub-steps, growth
+guard); then the mesh moves to the step's end and the dofs ride with it. First order in
+Δt with the step, as the spring update is.
 
-Remesh. When the path meshes the packing anew, the old mesh is first moved to the step's
-end as a mesh without remeshing would be (it may pass the remesh threshold, not the
-motion's own limit), the fields advected on it, and then interpolated onto the new mesh
+Remesh. When the path meshes the packing anew, the fields are advected as above, the old
+mesh is moved to the step's end as a mesh without remeshing would be (it may pass the
+remesh threshold, not the motion's own limit), and the fields interpolated from it onto
+the new mesh
 (``Function.interpolate_nonmatching``; both meshes cover the same melt). Every transfer
 is measured (:attr:`PathMemory.transfers`): the change of each mode's cell integral
 ∫ τ dx, relative to |Ω|^½ ‖τ‖_L2, and the relative L2 error of the round trip old → new →
@@ -88,7 +90,6 @@ class _Fields:
         self.u = fem.Function(fm.V, name="memory_velocity")
         self.beta = fem.Function(fm.V, name="memory_relative_velocity")
         self.D = fem.Function(self.S)
-        self._D_expr = fem.Expression(ufl.sym(ufl.grad(self.u)), self.S.element.interpolation_points)
         V, self.vmap = collapse_map(fm.W.sub(0))
         mo = m.motion
         same = (mo.D.size == self.u.x.array.size
@@ -102,13 +103,17 @@ class _Fields:
         self._sq = fem.form(ufl.inner(self._f, self._f) * dx)
         self.area = m.solver.forms.area
         # the same DG1 polynomials with interior interpolation points (integral moments on
-        # Legendre polynomials): a field from another mesh is sampled inside the cells,
-        # not at the vertices, where a discontinuous field has one value per cell
+        # Legendre polynomials, a cell-wise L2 projection): D(u) of a P2 velocity is not P1
+        # on the curved cells at the fibres, and vertex values of it put the history
+        # column's fibre forces 3e-3 off the basis's, the moments 1.4e-4 (coarse mesh,
+        # seed 0, one mode); a field from another mesh is sampled inside the cells, not at
+        # the vertices, where a discontinuous field has one value per cell
         msh = m.cm.mesh
         self.L = fem.functionspace(msh, basix.ufl.element("Lagrange", msh.basix_cell(), 1,
                                                           lagrange_variant=basix.LagrangeVariant.legendre,
                                                           discontinuous=True, shape=(2, 2)))
         self.tmp = fem.Function(self.L)
+        self._D_expr = fem.Expression(ufl.sym(ufl.grad(self.u)), self.L.element.interpolation_points)
 
     def integral(self, f) -> np.ndarray:
         """∫ f dx over the melt (2 × 2; the field's units × µm²)."""
@@ -170,18 +175,18 @@ class PathMemory:
             t.x.array[:] = 0.0
         self.transfers, self.substeps, self._resp = [], 0, None
 
-    def history(self, m, eta_basis: float) -> None:
-        """The history columns of this step on the mesh ``m`` (whose :meth:`~micro.
-        fibre_flow.FibreFlowSolver.linear_basis` was just built, viscosity ``eta_basis``
-        Pa·s): one extra right-hand side per mode with a non-zero field."""
+    def history(self, m, basis) -> None:
+        """The history columns of this step on the mesh ``m``, whose
+        :meth:`~micro.fibre_flow.FibreFlowSolver.linear_basis` ``basis`` was just built:
+        one extra right-hand side per mode with a non-zero field."""
         f = self.f
-        self._eta_b = float(eta_basis)
+        self._eta_b = float(basis.eta)
         self._eta_ref = float(m.solver.forms.eta_ref)
         live = [i for i, t in enumerate(f.tau) if m.solver.comm.allreduce(bool(np.any(t.x.array)), op=MPI.LOR)]
         entries = [[t if j == i else f.zero for j, t in enumerate(f.tau)] for i in live]
         resp = m.solver.history_response(entries) if entries else []
         nf = m.solver.n_fibres
-        n_p = m.solver._pressure_dofs()[1].size
+        n_p = basis.pressure.shape[1]
         zero = dict(force=np.zeros((nf, 3)), force_pressure=np.zeros((nf, 3)), force_viscous=np.zeros((nf, 3)),
                     pressure=np.zeros(n_p), macro=np.zeros((2, 2)), velocity=np.zeros(f.u.x.array.size))
         self._resp = [zero] * self.n_modes
@@ -230,8 +235,7 @@ class PathMemory:
     def update(self, m, V, dt: float) -> None:
         """After the step's velocities: the melt velocity u^{n+1} = u(V) + Σ a_i u_i/e (the
         fibre velocities ``V``, µm/s (n_f, 2), on the factorisation of the basis, and the
-        history columns' velocities), the modes updated (:meth:`produce`), and the mesh's
-        displacement before its move kept for the relative velocity."""
+        history columns' velocities) and the modes updated (:meth:`produce`)."""
         a, b, e = self.coefficients(dt)
         f = self.f
         info = m.solver.solve(np.asarray(V, dtype=float), case="RVE path with memory: the step's melt velocity")
@@ -240,34 +244,33 @@ class PathMemory:
         fm = m.solver.forms
         f.u.x.array[:] = fm.w.x.array[f.vmap] + self._history_sum(a, "velocity") / e
         f.u.x.scatter_forward()
-        f.D.interpolate(f._D_expr)
+        f.tmp.interpolate(f._D_expr)  # D(u^{n+1}) projected cell by cell, then as DG1 (the same polynomials)
+        f.D.interpolate(f.tmp)
         self.produce(a, b, f.D)
-        self._D_before = m.motion.D.copy()
 
-    def advect(self, m, dt: float) -> None:
-        """The fields carried over ``dt`` (s) by β = u − w on the mesh ``m`` as it is now
-        (moved to the step's end), w the nodes' displacement since :meth:`update` over
-        ``dt``."""
+    def advect(self, m, D_new, dt: float) -> None:
+        """The fields carried over ``dt`` (s) by β = u − w on the mesh ``m`` at the step's
+        start, before it moves: w = (``D_new`` − the mesh's displacement now)/Δt, ``D_new``
+        (µm, the motion's node layout) its displacement at the step's end; the DG dofs then
+        ride with the nodes to the step's end."""
         f = self.f
-        w = (m.motion.D - self._D_before) / dt
+        w = (np.asarray(D_new) - m.motion.D) / dt
         f.beta.x.array[:] = f.u.x.array - w.ravel()
         self.substeps += f.adv.advect(f.tau, dt)
 
-    def remesh(self, m_old, shift, D, m_new, dt: float, step: int, gamma: float) -> None:
-        """The path meshes anew: the old mesh moved to the step's end (``shift`` µm from its
-        reference, ``D`` its :meth:`~micro.ale.RigidFibreMotion.displacement`), the fields
-        advected on it, then interpolated onto ``m_new`` (same melt); the transfer
-        measured (:attr:`transfers`: step, γ, integral change, round-trip L2, moved)."""
+    def remesh(self, m_old, shift, D, m_new, step: int, gamma: float) -> None:
+        """The path meshes anew (the fields already advected over the step, :meth:`advect`):
+        the old mesh moved to the step's end (``shift`` µm from its reference, ``D`` its
+        :meth:`~micro.ale.RigidFibreMotion.displacement`), the fields interpolated from it
+        onto ``m_new`` (the same melt); the transfer measured (:attr:`transfers`: step, γ,
+        integral change, round-trip L2, moved, wall_s)."""
         moved = True
         try:
             m_old.motion.move_to(shift, D)
-        except MeshMotionError as ex:  # beyond the motion's own limit: carried on the unmoved mesh
+        except MeshMotionError as ex:  # beyond the motion's own limit: interpolated from the unmoved mesh
             log.warning("RVE path with memory: the old mesh cannot move to the remeshed packing (%s); the modes "
-                        "are carried on it unmoved", ex)
+                        "are interpolated from it unmoved", ex)
             moved = False
-        if not moved:
-            self._D_before = m_old.motion.D.copy()  # w = 0
-        self.advect(m_old, dt)
         old = self.f
         t0 = time.perf_counter()
         new = _Fields(m_new, self.n_modes, self.cfl)

@@ -21,8 +21,9 @@ from conftest import ROOT, run_cmd
 
 COMM = MPI.COMM_WORLD
 LAW = resolve_law("maxwell")
-# t_end = 1e-4 s against λ_i = 4e-6 ... 4.8e-3 s: the melt has reached 0.9 η_0 at the end
-RATE, STRAIN, N = 10.0, 1e-3, 4
+# at 10 1/s to γ = 1e-4 (t_end = 1e-5 s against λ_i = 4e-6 ... 4.8e-3 s) the melt has reached
+# 0.66 η_0; to γ = 1e-3 (1e-4 s), 0.9 η_0 and a remesh can be forced
+RATE, TINY, STRAIN, N = 10.0, 1e-4, 1e-3, 4
 
 
 @pytest.fixture(scope="module")
@@ -34,14 +35,15 @@ def mem():
 
 @pytest.fixture(scope="module")
 def mem_path(mem):
-    return mem.path(RATE, strain=STRAIN, show_progress=False)
+    return mem.path(RATE, strain=TINY, show_progress=False)
 
 
 def test_memory_reproduces_the_fixed_packing_transient(mem_path):
     """On a tiny strain (the mesh barely moves) the path with memory is the fixed-packing
-    transient of as many steps: its τ_RVE at the end within 1e-3, while the quasi-steady
-    melt is 8 % above it."""
-    model = RVEModel(RVESetup(seed=0, strain=STRAIN), law=LAW, mesh="coarse", analysis="transient", n_steps=N,
+    transient of as many steps: its τ_RVE at the end within 2e-4 (2.8e-5 measured: the
+    modes as DG1 fields, projected, against the basis's columns), while the quasi-steady
+    melt is 57 % above it."""
+    model = RVEModel(RVESetup(seed=0, strain=TINY), law=LAW, mesh="coarse", analysis="transient", n_steps=N,
                      comm=COMM)
     try:
         tr = model.run([RATE], show_progress=False)
@@ -51,8 +53,8 @@ def test_memory_reproduces_the_fixed_packing_transient(mem_path):
     p = mem_path
     tau, tau_tr, tau_qs = p["steps"]["tau_RVE"][-1], float(tr.tau_RVE[0]), float(qs.tau_RVE[0])
     assert p["steps"]["dt"].size == N and p["remeshes"] == 0
-    assert abs(tau / tau_tr - 1) < 1e-3, (tau, tau_tr)
-    assert tau_qs / tau_tr - 1 > 0.05, (tau_qs, tau_tr)
+    assert abs(tau / tau_tr - 1) < 2e-4, (tau, tau_tr)
+    assert tau_qs / tau_tr - 1 > 0.5, (tau_qs, tau_tr)
     assert abs(p["end"]["f_move"] - float(tr.f_move[0])) < 1e-12
     assert p["memory"]["transfers"] == [] and p["memory"]["advection_substeps"] > 0
 
@@ -88,7 +90,7 @@ from micro.rve_path import RVEPath
 from micro.rve_setup import RVESetup
 m = RVEPath(RVESetup(seed=0), law="maxwell", mesh="coarse", memory=True, min_steps={N}, max_steps={N},
             comm=MPI.COMM_WORLD)
-p = m.path({RATE}, strain={STRAIN}, show_progress=False)
+p = m.path({RATE}, strain={TINY}, show_progress=False)
 m.remesh_area_ratio, m.min_steps, m.max_steps = 0.999, 2, 2  # as _forced_remesh
 r = m.path({RATE}, strain={STRAIN}, show_progress=False)
 m.close()
