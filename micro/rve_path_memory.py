@@ -38,7 +38,14 @@ the new mesh
 (``Function.interpolate_nonmatching``; both meshes cover the same melt). Every transfer
 is measured (:attr:`PathMemory.transfers`): the change of each mode's cell integral
 ∫ τ dx, relative to |Ω|^½ ‖τ‖_L2, and the relative L2 error of the round trip old → new →
-old.
+old. Measured (``mpiexec -n 2 .venv/bin/python bench/rve_path.py --memory``: coarse mesh,
+seed 0, the paper's 15 rates, elastic springs, contact; bench/results/rve_path_memory.json):
+32 transfers, the integral change at most 8.6e-3 (median 7.0e-4), the round trip's L2
+error at most 0.25 (median 0.16). The round trip is large because the modes are close to
+2 η_i D of the last step, a DG1 field with jumps between the coarse mesh's cells, which no
+other mesh holds; at the rates with remeshes (≤ 1 1/s) the modes relax within a step
+(a_i ≤ 0.4 for the slowest, 2 % of η_0), and τ_RVE with memory is within 1.2e-4 of the
+path without.
 
 Another melt law (e.g. an objective one, issue 17) drops in by subclassing
 :class:`PathMemory`: :meth:`PathMemory.coefficients` (the step's a_i, b_i and η_e) and
@@ -142,8 +149,8 @@ class PathMemory:
     The path drives it: :meth:`start` on the first mesh, per step :meth:`history`
     (after the basis), :meth:`coefficients` and :meth:`driver_matrix` per trial Δt,
     :meth:`basis_with_history` for the measurement, :meth:`update` once the step's
-    velocities are known, then :meth:`advect` after the mesh moved or :meth:`remesh`
-    in its place; :meth:`end` after the path, :meth:`close` with the model.
+    velocities are known, :meth:`advect` before the mesh moves and :meth:`remesh` when a
+    new mesh replaces it; :meth:`end` after the path, :meth:`close` with the model.
 
     Raises:
         InputError: a law without Maxwell modes.
