@@ -478,25 +478,19 @@ class FibreFlowSolver:
         return LinearBasis(list(columns), eta, force, fp, force - fp, macro, press, self._pressure_weights(), wall)
 
     def history_response(self, stresses) -> list:
-        """The melt's response to a history stress with every fibre at rest: one extra
-        right-hand side per entry of ``stresses`` on the factorisation of the last
-        :meth:`linear_basis` (a Maxwell law in its relaxed limit, viscosity η_0), for a
-        scheme that carries the mode stresses itself (the RVE path with memory,
-        :mod:`micro.rve_path_memory`).
+        """The melt's response to a history stress with every fibre at rest (and no
+        macroscopic gradient): one extra right-hand side per entry of ``stresses`` on the
+        factorisation of the last :meth:`linear_basis` (a Maxwell law relaxed, η_0), for a
+        scheme that carries the mode stresses itself (:mod:`micro.rve_path_memory`). An
+        entry is one DG function per mode (the modes' space, scaled as the forms scale a
+        stress: τ/η_0, 1/s); the momentum equation's history term is their sum.
 
-        Each entry is a list of DG functions, one per Maxwell mode (in the modes' space,
-        scaled as the forms scale a stress: τ/η_0, 1/s); the history term of the momentum
-        equation is then Σ_i τ_i (the modes' coefficients a_i = 1 for this solve). The
-        fibre velocities and the macroscopic gradient are zero.
-
-        Returns per entry a dict: 'force', 'force_pressure', 'force_viscous' (n_fibres, 3)
-        melt force on every fibre (µN per µm; the viscous part includes the history
-        stress's traction), 'pressure' (Pa, at the owned P1 pressure dofs, as
-        :attr:`LinearBasis.pressure`), 'macro' (2, 2) Pa (NaN where a side is not periodic),
-        'velocity' (the melt velocity at the local dofs of the collapsed velocity space,
-        µm/s, flat). The state, the modes' coefficients (relaxed) and their stresses
-        (zero) are as :meth:`linear_basis` leaves them afterwards, and so is the
-        factorisation: the basis's numbers do not change.
+        Returns per entry a dict: 'force', 'force_pressure', 'force_viscous' (n_fibres, 3;
+        µN per µm, the viscous part with the history's traction), 'pressure' (Pa, the owned
+        P1 dofs, as :attr:`LinearBasis.pressure`), 'macro' (2, 2; Pa), 'velocity' (µm/s,
+        the local dofs of the collapsed velocity space, flat). Afterwards the state, the
+        modes (relaxed, zero) and the factorisation are as :meth:`linear_basis` leaves
+        them: the basis's numbers do not change.
 
         Raises:
             TypeError: the law has no Maxwell modes.
@@ -512,7 +506,7 @@ class FibreFlowSolver:
                                "call linear_basis() on this configuration first")
         if not hasattr(self, "_vmap"):
             self._vmap = collapse_map(fm.W.sub(0))[1]
-        Vp, pmap = self._pressure_dofs()
+        pmap = self._pressure_dofs()[1]
         out = []
         try:
             for m in fm.modes:  # the history Σ τ_i on the right-hand side; the viscosity stays relaxed
@@ -522,9 +516,7 @@ class FibreFlowSolver:
                     raise ValueError(f"history_response: {len(entry)} stresses given for {len(fm.modes)} modes")
                 for m, tau in zip(fm.modes, entry):
                     m["tau"].x.array[:] = tau.x.array
-                self.x.set(0.0)
-                self.U, self.G = np.zeros((self.n_fibres, 3)), np.zeros((2, 2))
-                self._sync()
+                self._at_rest()
                 if self._residual() > 0.0:
                     self._solve_reduced("history response")
                     self._step(1.0)
@@ -536,10 +528,14 @@ class FibreFlowSolver:
             for m in fm.modes:
                 m["tau"].x.array[:] = 0.0
             fm.set_relaxed()
-            self.x.set(0.0)
-            self._sync()
-            self.U, self.G = np.zeros((self.n_fibres, 3)), np.zeros((2, 2))
+            self._at_rest()
         return out
+
+    def _at_rest(self) -> None:
+        """State zero: melt, fibres and the macroscopic gradient at rest."""
+        self.x.set(0.0)
+        self._sync()
+        self.U, self.G = np.zeros((self.n_fibres, 3)), np.zeros((2, 2))
 
     def _lift_members(self, spec) -> list:
         """The lift of one basis column as (sparse lift, weight) pairs: a fibre unknown
