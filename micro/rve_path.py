@@ -98,8 +98,6 @@ class _Mesh:
     fibre positions (µm, unwrapped) it was meshed at."""
 
     def __init__(self, cell, spec, law, comm, X_ref, min_area_ratio, arrays=None, ghost_facets=False):
-        from .ale import RigidFibreMotion
-        from .fibre_flow import FibreFlowSolver
         from .mesh import build_mesh, mesh_cell
 
         t0 = time.perf_counter()
@@ -107,15 +105,36 @@ class _Mesh:
         pre = comm.bcast(arrays is not None, root=0)
         self.cm = (build_mesh(arrays, cell, spec, comm=comm, ghost_facets=ghost_facets) if pre else
                    mesh_cell(cell, spec, comm=comm, ghost_facets=ghost_facets))
-        self.solver = FibreFlowSolver(self.cm, law)
-        self.motion = RigidFibreMotion(self.cm, min_area_ratio=min_area_ratio)
+        self._law, self._min_area_ratio = law, min_area_ratio
+        self.solver = self.motion = None
+        self.ensure()
         self.X_ref = np.array(X_ref, dtype=float)
         self.wall_s = time.perf_counter() - t0
         self.dofs = self.solver.num_dofs
 
+    def ensure(self) -> None:
+        """The melt solver and the mesh motion, made again if :meth:`release` freed them."""
+        from .ale import RigidFibreMotion
+        from .fibre_flow import FibreFlowSolver
+
+        if self.solver is None:
+            self.solver = FibreFlowSolver(self.cm, self._law)
+        if self.motion is None:
+            self.motion = RigidFibreMotion(self.cm, min_area_ratio=self._min_area_ratio)
+
+    def release(self) -> None:
+        """Free the solver and the motion (their matrices and factorisations, most of a
+        mesh's memory: at the paper mesh on 2 ranks ≈ 2 GB and 3 GB of the mesh's ≈ 7.5 GB,
+        the mesh itself ≈ 0.5 GB), keeping the mesh in its reference configuration;
+        :meth:`ensure` makes them again."""
+        if self.motion is not None:
+            self.motion.destroy()  # restores the reference geometry first
+        if self.solver is not None:
+            self.solver.destroy()
+        self.solver = self.motion = None
+
     def destroy(self):
-        self.motion.destroy()
-        self.solver.destroy()
+        self.release()
 
 
 class RVEPath:
@@ -226,6 +245,7 @@ class RVEPath:
                                 self._mesh_arrays, ghost_facets=self._mem is not None)
             self._mesh_arrays = None
             self.mesh_info = dict(self._mesh0.cm.info, dofs=self._mesh0.dofs, preset=self.mesh_name)
+        self._mesh0.ensure()  # freed while a later mesh of the last path worked
         return self._mesh0
 
     def _remesh(self, X) -> _Mesh:
@@ -253,7 +273,9 @@ class RVEPath:
                 self._mem.remesh(m, shift, D, new, *carry[1:])
             if m is not self._mesh0:
                 m.destroy()
-            else:  # kept for the next rate's start, without its factors meanwhile (memory)
+            elif self._mem is None:  # kept for the next rate's start, its solver and motion freed meanwhile
+                m.release()
+            else:  # with the melt's memory its fields stay on it: only the factors are freed
                 m.motion.restore()
                 m.solver.release_factorisation()
             m = self._remesh(X) if new is None else new
@@ -450,9 +472,8 @@ class RVEPath:
         mem_record = mem.end() if mem is not None else None  # [memory] the fields of later meshes freed
         if m is not self._mesh0:
             m.destroy()
-        else:
-            m.motion.restore()
-        self._mesh0.motion.restore()
+        if self._mesh0.motion is not None:
+            self._mesh0.motion.restore()
         steps = {k: np.asarray(v) for k, v in rows.items()}
         # (a pressure statistic of a sign with no area is NaN by definition: its fractions checked)
         ok = comm.allreduce(int(all(np.all(np.isfinite(np.asarray(v, dtype=float))) for k, v in rows.items()

@@ -225,16 +225,16 @@ def test_bad_input_is_refused(newt):
         newt.variant(seed=3)
 
 
-def test_the_first_mesh_frees_its_factors_while_a_remeshed_one_works_and_solves_the_same_after():
-    """A path that remeshes frees the first mesh's factorisation (memory: the first mesh
-    is kept for the next rate's start); the next path on it factorises again and gives
+def test_the_first_mesh_frees_its_solver_while_a_remeshed_one_works_and_solves_the_same_after():
+    """A path that remeshes frees the first mesh's solver and motion (memory: the first
+    mesh is kept for the next rate's start); the next path makes them again and gives
     the same numbers, to round-off."""
     m = RVEPath(RVESetup(seed=0, springs=False, strain=2e-3), law=NEWT, mesh="coarse", remesh_area_ratio=0.995,
                 min_steps=4, max_steps=4, comm=COMM)
     try:
         a = m.path(1.0, show_progress=False)
         assert a["remeshes"] >= 1
-        assert m._mesh0.solver._key is None  # released: the next solve factorises again
+        assert m._mesh0.solver is None and m._mesh0.motion is None  # released while the new mesh worked
         b = m.path(1.0, show_progress=False)
     finally:
         m.close()
