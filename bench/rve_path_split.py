@@ -3,7 +3,7 @@ figures of the issue's speed section (one rate to 5 % on 2 ranks, time and peak 
 the five-arrangement table's cost estimated from it).
 
     .venv/bin/mpiexec -n 2 .venv/bin/python bench/rve_path_split.py [--mesh paper] [--rate 0.5] [--seed 0]
-                                                                    [--no-contact]
+                                                                    [--no-contact] [--parts]
 
 Unlike ``bench/rve_path.py`` (which splits the *rates* over the ranks, each rank with a
 whole mesh of its own), every rank here holds a part of the one mesh: memory per rank
@@ -13,11 +13,14 @@ wall time, τ_RVE and f_move at 5 %, the peak resident memory of each rank and t
 initial mesh on the same ranks; with ``bench/results/rve_path.json`` (the coarse run's
 step and remesh counts for all 15 rates) the five-arrangement table's cost at this mesh
 and rank count. Last line: the JSON of CONVENTIONS.md, also in
-``bench/results/rve_path_split_<mesh>_np<ranks>.json``.
+``bench/results/rve_path_split_<mesh>_np<ranks>.json``. With ``--parts``, no path: the
+memory each part of one mesh adds (mesh, melt solver, mesh motion, linear basis), summed
+over the ranks, in ``..._parts.json``.
 """
 
 import argparse
 import json
+import os
 import time
 
 from _common import RESULTS, finish, machine, peak_rss_mb  # first: micro sets one BLAS thread per MPI rank before numpy loads
@@ -32,10 +35,68 @@ p.add_argument("--rate", type=float, default=0.5)
 p.add_argument("--seed", type=int, default=0)
 p.add_argument("--mesh", default="paper")
 p.add_argument("--no-contact", action="store_true")
+p.add_argument("--parts", action="store_true",
+               help="only the memory of a mesh's parts (mesh, melt solver, mesh motion, linear basis), no path")
 args = p.parse_args()
 world = MPI.COMM_WORLD
 say = print if world.rank == 0 else (lambda *a, **k: None)
 
+
+def resident_gb() -> float:
+    """This process's resident memory now, GB (/proc/self/statm)."""
+    return int(open("/proc/self/statm").read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**30
+
+
+def memory_parts() -> dict:
+    """The resident memory each part of one path mesh adds, summed over the ranks (GB):
+    the distributed mesh, the melt solver, the mesh motion with its factorised harmonic
+    extension, one linear basis (the Stokes factorisation and the columns); and the peak
+    over the ranks' sum while the basis was built (each rank's own peak, summed)."""
+    from micro.ale import RigidFibreMotion
+    from micro.calibration import resolve_law
+    from micro.fibre_flow import FibreFlowSolver
+    from micro.mesh import mesh_cell
+    from micro.rve import _mesh_spec
+
+    setup = RVESetup(seed=args.seed)
+    probe = RVEPath(setup, mesh=args.mesh, comm=world)
+    cols = probe.cols
+    parts = {}
+    last = world.allreduce(resident_gb())
+
+    def took(name):
+        nonlocal last
+        now = world.allreduce(resident_gb())
+        parts[name] = now - last
+        last = now
+
+    cm = mesh_cell(setup.cell, _mesh_spec(args.mesh)[1], comm=world)
+    took("mesh")
+    solver = FibreFlowSolver(cm, resolve_law("maxwell"))
+    took("melt solver")
+    motion = RigidFibreMotion(cm)
+    shift = np.zeros((len(setup.cell.fibres), 2))
+    motion.displacement(shift)
+    took("mesh motion (its harmonic extension factorised)")
+    solver.linear_basis(cols)
+    took("linear basis (Stokes factorisation, columns)")
+    ints = solver._ksp.getPC().getFactorMatrix()
+    parts["of which MUMPS's factors (INFOG(22), actual)"] = ints.getMumpsInfog(22) / 1024.0
+    peak = world.allreduce(peak_rss_mb() / 1024.0)
+    solver.destroy()
+    motion.destroy()
+    probe.close()
+    return {"parts_gb": parts, "peak_sum_gb": peak, "ranks": world.size}
+
+if args.parts:
+    d = memory_parts()
+    for k, v in d["parts_gb"].items():
+        say(f"{k:>48}: {v:6.2f} GB over {world.size} ranks")
+    say(f"{'peak (each rank own peak, summed)':>48}: {d['peak_sum_gb']:6.2f} GB")
+    finish(f"rve_path_split_{args.mesh}_np{world.size}_parts", {**d, "mesh": args.mesh, "seed": args.seed,
+                                                              "machine": machine(), "versions": versions()},
+           rank=world.rank)
+    raise SystemExit(0)
 t0 = time.perf_counter()
 model = RVEPath(RVESetup(seed=args.seed), law="maxwell", mesh=args.mesh, contact=not args.no_contact, comm=world)
 res = model.run([args.rate], show_progress=False)

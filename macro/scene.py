@@ -26,6 +26,7 @@ optional, and a stage whose section is absent is not run (nor imported)::
     analysis = "quasi-steady"                 # quasi-steady | transient | path
     contact = true          # path only: fibre contact at the clearance d_cl
     gap_fraction = 0.25     # path only: the largest change of a gap per step (fraction of it)
+    memory = false          # path only: carry the Maxwell modes' stresses along the path
 
     [table]
     source = "rve"          # rve (computed from [rve]) | shipped | a path to a table.h5
@@ -118,6 +119,7 @@ SCHEMA: dict = {
         "contact_friction": ("float0", 0.0, None),
         "min_steps": ("int1", 10, None),
         "max_steps": ("int1", 400, None),
+        "memory": ("bool", False, None),  # path only: the Maxwell modes' memory carried along the path
         "loading": ("choice", "platens", ("platens", "periodic")),
         "group_size": ("int", 0, None),  # 0: one rank per arrangement under MPI
     },
@@ -166,7 +168,7 @@ _TOP_SECTIONS = [k for k, v in SCHEMA.items() if isinstance(v, dict)]
 
 #: The [rve] keys that are the strain path's step controls (analysis = "path"), passed to
 #: micro.rve.run_arrangements as ``path_controls`` under the same names.
-RVE_PATH_KEYS = ("contact", "gap_fraction", "contact_friction", "min_steps", "max_steps")
+RVE_PATH_KEYS = ("contact", "gap_fraction", "contact_friction", "min_steps", "max_steps", "memory")
 
 
 def _where(src, path):
@@ -330,6 +332,9 @@ def _cross_check(src, d):
         raise SceneError(f"{src}: [rve] needs a linear melt law (maxwell or newtonian): the RVE's basis method "
                          f"does not take the shear-thinning {law!r} law ([melt] law)")
     if "rve" in d:
+        if d["rve"]["memory"] and law != "maxwell":
+            raise SceneError(f"{src}: [rve] memory: the path's memory carries the Maxwell modes; [melt] law is "
+                             f"{law!r} (use law = \"maxwell\", or memory = false)")
         _check_rve_path(src, d["rve"])
     if "table" in d and d["table"]["source"] == "rve" and "rve" not in d:
         raise SceneError(f"{src}: [table] source = \"rve\" needs an [rve] section (or source = \"shipped\" or a path)")

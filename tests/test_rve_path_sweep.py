@@ -207,6 +207,16 @@ def test_scene_path_keys_are_validated(extra, message):
     assert str(e.value).startswith("p.toml: ") and message in str(e.value)
 
 
+def test_scene_path_memory_is_a_control_and_needs_the_maxwell_law():
+    from macro.scene import SceneError, parse_scene
+
+    assert parse_scene(_with(PATH_SCENE, "memory = true"), "p.toml")["rve"]["memory"] is True
+    newt = _with(PATH_SCENE, "memory = true").replace('law = "maxwell"', 'law = "newtonian"\neta = 421.0')
+    with pytest.raises(SceneError, match=r"p.toml: \[rve\] memory: the path's memory carries the Maxwell modes"):
+        parse_scene(newt, "p.toml")
+    assert "memory" in micro.rve.full_path_controls({})  # in the path sweep's key
+
+
 def test_builtin_scenes_paper_on_the_path_default_fixed_packing():
     from macro.scene import load_scene
 
