@@ -4,6 +4,7 @@ the five-arrangement table's cost estimated from it).
 
     .venv/bin/mpiexec -n 2 .venv/bin/python bench/rve_path_split.py [--mesh paper] [--rate 0.5] [--seed 0]
                                                                     [--no-contact] [--parts]
+                                                                    [--mesh-motion iterative]
 
 Unlike ``bench/rve_path.py`` (which splits the *rates* over the ranks, each rank with a
 whole mesh of its own), every rank here holds a part of the one mesh: memory per rank
@@ -35,6 +36,8 @@ p.add_argument("--rate", type=float, default=0.5)
 p.add_argument("--seed", type=int, default=0)
 p.add_argument("--mesh", default="paper")
 p.add_argument("--no-contact", action="store_true")
+p.add_argument("--mesh-motion", choices=["direct", "iterative"], default="direct",
+               help="the mesh motion's harmonic extension: factorised (default) or CG + algebraic multigrid")
 p.add_argument("--parts", action="store_true",
                help="only the memory of a mesh's parts (mesh, melt solver, mesh motion, linear basis), no path")
 args = p.parse_args()
@@ -74,7 +77,7 @@ def memory_parts() -> dict:
     took("mesh")
     solver = FibreFlowSolver(cm, resolve_law("maxwell"))
     took("melt solver")
-    motion = RigidFibreMotion(cm)
+    motion = RigidFibreMotion(cm, solver=args.mesh_motion)
     shift = np.zeros((len(setup.cell.fibres), 2))
     motion.displacement(shift)
     took("mesh motion (its harmonic extension factorised)")
@@ -93,12 +96,13 @@ if args.parts:
     for k, v in d["parts_gb"].items():
         say(f"{k:>48}: {v:6.2f} GB over {world.size} ranks")
     say(f"{'peak (each rank own peak, summed)':>48}: {d['peak_sum_gb']:6.2f} GB")
-    finish(f"rve_path_split_{args.mesh}_np{world.size}_parts", {**d, "mesh": args.mesh, "seed": args.seed,
-                                                              "machine": machine(), "versions": versions()},
-           rank=world.rank)
+    info = {**d, "mesh": args.mesh, "mesh_motion": args.mesh_motion, "seed": args.seed, "machine": machine(),
+            "versions": versions()}
+    finish(f"rve_path_split_{args.mesh}_np{world.size}_{args.mesh_motion}_parts", info, rank=world.rank)
     raise SystemExit(0)
 t0 = time.perf_counter()
-model = RVEPath(RVESetup(seed=args.seed), law="maxwell", mesh=args.mesh, contact=not args.no_contact, comm=world)
+model = RVEPath(RVESetup(seed=args.seed), law="maxwell", mesh=args.mesh, contact=not args.no_contact,
+                mesh_motion=args.mesh_motion, comm=world)
 res = model.run([args.rate], show_progress=False)
 wall = time.perf_counter() - t0
 # the floor: one fresh assembly + LU (analysis and factorisation) of the initial mesh on these ranks
@@ -149,6 +153,7 @@ if world.rank == 0:
                "step_cost_over_fresh_assembly_lu": {"median": float(np.median(step_walls)) / t_floor,
                                                     "max": float(step_walls.max()) / t_floor},
                "targets": {"peak_rss_mb_total": 8000.0, "step_cost_over_fresh_assembly_lu": 2.0},
-               "contact": not args.no_contact, "table_cost_estimate": estimate,
+               "contact": not args.no_contact, "mesh_motion": args.mesh_motion, "table_cost_estimate": estimate,
                "machine": machine(), "versions": versions()}
-    finish(f"rve_path_split_{args.mesh}_np{world.size}", figures)
+    finish(f"rve_path_split_{args.mesh}_np{world.size}" + ("_iterative" if args.mesh_motion == "iterative" else ""),
+           figures)

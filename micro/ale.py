@@ -67,6 +67,11 @@ def _rotate_cw(v, a):
     return np.column_stack([ca * v[:, 0] + sa * v[:, 1], -sa * v[:, 0] + ca * v[:, 1]])
 
 
+#: The relative residual of the iterative extension (``solver="iterative"``): a node
+#: displacement within ≈ 1e-10 of the direct solve's, far below the clearance d_cl.
+ITERATIVE_RTOL = 1e-12
+
+
 class HarmonicMeshMotion:
     """The harmonic extension of a prescribed fibre-surface motion over a periodic
     cell's mesh, and the moving of the mesh (see the module docstring).
@@ -78,14 +83,23 @@ class HarmonicMeshMotion:
             area (and its inverse the largest), in (0, 1).
         straight_sides: hold the y-displacement of the South and North sides' nodes at
             zero (a cell not periodic in y); False: those sides are free.
+        solver: 'direct' (MUMPS LDLᵀ of the extension, factorised once; every later
+            configuration a forward and back substitution) or 'iterative' (CG with
+            algebraic multigrid to the relative residual :data:`ITERATIVE_RTOL`: about a
+            sixth of the direct solver's memory on the RVE's paper mesh, each
+            configuration a few multigrid cycles). A user's ``-alemotion_*`` PETSc
+            options win over either.
     """
 
-    def __init__(self, cm, *, min_area_ratio: float = 0.2, straight_sides: bool = False):
+    def __init__(self, cm, *, min_area_ratio: float = 0.2, straight_sides: bool = False, solver: str = "direct"):
         if cm.spec.order != 2:
             raise ValueError("the moving mesh needs a curved mesh (MeshSpec order 2), got order "
                              f"{cm.spec.order}")
         if not (0.0 < min_area_ratio < 1.0):
             raise ValueError(f"min_area_ratio must lie in (0, 1), got {min_area_ratio!r}")
+        if solver not in ("direct", "iterative"):
+            raise ValueError(f"solver must be 'direct' or 'iterative', got {solver!r}")
+        self.solver = solver
         self.cm = cm
         self.comm = cm.mesh.comm
         self.min_area_ratio = float(min_area_ratio)
@@ -139,7 +153,15 @@ class HarmonicMeshMotion:
         if self._straight:
             Ar, self._side_mask = self._hold_sides(W, cmap, Ar)
         Ar.setOption(PETSc.Mat.Option.SYMMETRIC, True)
-        ksp = direct_solver(self.comm, "alemotion_", symmetric=True)  # a user's -alemotion_* options win
+        if self.solver == "direct":
+            ksp = direct_solver(self.comm, "alemotion_", symmetric=True)  # a user's -alemotion_* options win
+        else:  # CG with algebraic multigrid: a fraction of the factorisation's memory on a large mesh
+            ksp = PETSc.KSP().create(self.comm)
+            ksp.setOptionsPrefix("alemotion_")
+            ksp.setType("cg")
+            ksp.getPC().setType("gamg")
+            ksp.setTolerances(rtol=ITERATIVE_RTOL, atol=0.0, max_it=5000)  # from a zero guess: reproducible
+            ksp.setFromOptions()
         ksp.setOperators(Ar)
         ksp.setUp()
         self._A, self._Ar, self._ksp, self._cmap = A, Ar, ksp, cmap
@@ -147,6 +169,7 @@ class HarmonicMeshMotion:
         self._y = fem_petsc.create_vector(W)
         self._r = cmap.create_reduced_vector()
         self._xr = self._r.duplicate()
+        self._xr.set(0.0)
         return W, cmap
 
     def _hold_sides(self, W, cmap, Ar):
@@ -181,6 +204,8 @@ class HarmonicMeshMotion:
         self._r.scale(-1.0)
         if self._side_mask is not None:
             self._r.pointwiseMult(self._r, self._side_mask)
+        if self.solver == "iterative":
+            self._xr.set(0.0)  # every configuration from the same guess: the same answer, whatever came before
         self._ksp.solve(self._r, self._xr)
         if self._ksp.getConvergedReason() < 0:
             raise ConvergenceError(f"{case}: the mesh-motion solve failed (PETSc reason "
@@ -357,10 +382,12 @@ class RigidFibreMotion(HarmonicMeshMotion):
         min_area_ratio: the smallest allowed ratio of a cell's area to its reference
             area (and its inverse the largest); beyond it :meth:`move_to` raises
             :class:`MeshMotionError` (:meth:`area_ratios` tells beforehand).
+        solver: the extension's solver (see :class:`HarmonicMeshMotion`): 'direct'
+            (default) or 'iterative', for the memory of a large RVE mesh.
     """
 
-    def __init__(self, cm, *, min_area_ratio: float = 0.2):
-        super().__init__(cm, min_area_ratio=min_area_ratio, straight_sides=True)
+    def __init__(self, cm, *, min_area_ratio: float = 0.2, solver: str = "direct"):
+        super().__init__(cm, min_area_ratio=min_area_ratio, straight_sides=True, solver=solver)
         nf = len(cm.cell.fibres)
         self.n_fibres = nf
         self._idx = [[self._cmap.lifts[(k, d)][0] for d in (0, 1)] for k in range(nf)]

@@ -97,7 +97,8 @@ class _Mesh:
     """One mesh of the path: the meshed packing, its melt solver and its motion, and the
     fibre positions (µm, unwrapped) it was meshed at."""
 
-    def __init__(self, cell, spec, law, comm, X_ref, min_area_ratio, arrays=None, ghost_facets=False):
+    def __init__(self, cell, spec, law, comm, X_ref, min_area_ratio, arrays=None, ghost_facets=False,
+                 motion_solver="direct"):
         from .mesh import build_mesh, mesh_cell
 
         t0 = time.perf_counter()
@@ -105,7 +106,7 @@ class _Mesh:
         pre = comm.bcast(arrays is not None, root=0)
         self.cm = (build_mesh(arrays, cell, spec, comm=comm, ghost_facets=ghost_facets) if pre else
                    mesh_cell(cell, spec, comm=comm, ghost_facets=ghost_facets))
-        self._law, self._min_area_ratio = law, min_area_ratio
+        self._law, self._min_area_ratio, self._motion_solver = law, min_area_ratio, motion_solver
         self.solver = self.motion = None
         self.ensure()
         self.X_ref = np.array(X_ref, dtype=float)
@@ -120,7 +121,7 @@ class _Mesh:
         if self.solver is None:
             self.solver = FibreFlowSolver(self.cm, self._law)
         if self.motion is None:
-            self.motion = RigidFibreMotion(self.cm, min_area_ratio=self._min_area_ratio)
+            self.motion = RigidFibreMotion(self.cm, min_area_ratio=self._min_area_ratio, solver=self._motion_solver)
 
     def release(self) -> None:
         """Free the solver and the motion (their matrices and factorisations, most of a
@@ -164,6 +165,12 @@ class RVEPath:
             :class:`~micro.rve_path_memory.PathMemory`, or such an object of one's own (a
             subclass for another melt law); False (default): the quasi-steady melt, as
             before.
+        mesh_motion: the mesh motion's harmonic extension solved 'direct' (default:
+            factorised once per mesh) or 'iterative' (CG with algebraic multigrid,
+            :class:`~micro.ale.HarmonicMeshMotion`): at the paper mesh on 2 ranks the
+            factorised extension is ≈ 3 GB of a mesh's ≈ 7.5 GB
+            (``bench/rve_path_split.py --parts``); the iterative one saves most of it for
+            a slower step.
         comm: MPI communicator (default COMM_WORLD).
         mesh_arrays: the initial packing already meshed (:func:`~micro.mesh.mesh_arrays`
             at ``mesh``'s spec, on rank 0 of ``comm``, None on the others): the first
@@ -178,7 +185,8 @@ class RVEPath:
     def __init__(self, setup: RVESetup | None = None, *, law="maxwell", mesh=None, gap_fraction: float = 0.25,
                  min_steps: int = 10, max_steps: int = 400, remesh_area_ratio: float = 0.5,
                  min_area_ratio: float = 0.2, contact: bool = False, contact_margin: float = 0.5,
-                 contact_friction: float = 0.0, memory=False, comm=None, mesh_arrays=None):
+                 contact_friction: float = 0.0, memory=False, mesh_motion: str = "direct", comm=None,
+                 mesh_arrays=None):
         from .rve import _mesh_spec
 
         self.setup = RVESetup() if setup is None else setup
@@ -207,6 +215,9 @@ class RVEPath:
         self.contact_margin = positive("contact_margin", contact_margin)
         self.contact_friction = positive("contact_friction", contact_friction, allow_zero=True)
         self.comm = comm
+        if mesh_motion not in ("direct", "iterative"):
+            raise InputError(f"mesh_motion must be 'direct' or 'iterative', got {mesh_motion!r}")
+        self.mesh_motion = mesh_motion
         self._mesh_arrays = mesh_arrays  # the first mesh made ahead (micro.rve.run_arrangements), or None
         # [memory] the modes carried along the path (micro.rve_path_memory), or None: quasi-steady
         if memory is not False:
@@ -242,7 +253,8 @@ class RVEPath:
 
             self.comm = self.comm or MPI.COMM_WORLD
             self._mesh0 = _Mesh(self.setup.cell, self.mesh_spec, self.law, self.comm, self.X0, self.min_area_ratio,
-                                self._mesh_arrays, ghost_facets=self._mem is not None)
+                                self._mesh_arrays, ghost_facets=self._mem is not None,
+                                motion_solver=self.mesh_motion)
             self._mesh_arrays = None
             self.mesh_info = dict(self._mesh0.cm.info, dofs=self._mesh0.dofs, preset=self.mesh_name)
         self._mesh0.ensure()  # freed while a later mesh of the last path worked
@@ -254,7 +266,7 @@ class RVEPath:
         fibres = tuple(Fibre(float(x % c.Lx), float(y), f.d) for (x, y), f in zip(X, c.fibres))
         cell = PeriodicCell(c.Lx, c.Ly, fibres, c.periodic, c.clearance)
         return _Mesh(cell, self.mesh_spec, self.law, self.comm, X, self.min_area_ratio,
-                     ghost_facets=self._mem is not None)
+                     ghost_facets=self._mem is not None, motion_solver=self.mesh_motion)
 
     def _place(self, m: _Mesh, X, carry=None) -> tuple[_Mesh, bool, tuple]:
         """The mesh moved to positions ``X``, or a new one if the motion would pass the
@@ -466,7 +478,8 @@ class RVEPath:
                              ("balance", float(np.abs(free_f).max(initial=0.0)) / scale),
                              ("n_contacts", n_touch),
                              ("tau_contact", tau_c),
-                             ("pressure_stats", stats), ("P_min", p_min), ("banded", banded)):
+                             ("pressure_stats", stats), ("P_min", p_min), ("banded", banded),
+                             ("D_p", meas["fp"][:, 0]), ("D_s", meas["fv"][:, 0])):
                     rows[k].append(v)
                 bar.update(dt)
         mem_record = mem.end() if mem is not None else None  # [memory] the fields of later meshes freed
@@ -537,7 +550,7 @@ class RVEPath:
         controls = dict(gap_fraction=self.gap_fraction, min_steps=self.min_steps, max_steps=self.max_steps,
                         remesh_area_ratio=self.remesh_area_ratio, min_area_ratio=self.min_area_ratio,
                         contact=self.contact, contact_margin=self.contact_margin,
-                        contact_friction=self.contact_friction,
+                        contact_friction=self.contact_friction, mesh_motion=self.mesh_motion,
                         stepper="AB2 (Euler first step)")
         if self._mem is not None:  # [memory]
             controls["memory"] = type(self._mem).__name__

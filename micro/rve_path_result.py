@@ -17,8 +17,9 @@ the North row), and the melt pressure statistics of the step's solve as Fig. 12 
 (``pressure_stats``, the columns of :data:`~micro.rve_result.PRESSURE_STATS`: per sign the
 area fraction and the area-weighted mean and standard deviation of log10 |P|, P in Pa, NaN
 for a sign with no area), |P|_min = 10^(mean − 3σ) of the lower sign (Pa) and the banding
-criterion |P|_min ≤ ΔP_req (:func:`~micro.rve_balance.p_min_and_banded`). Every contact of every step is a row of :attr:`RVEPathResult.contacts`:
-(step row, i, j, λ), λ the contact force in µN per µm, j = −1 / −2 the South / North side.
+criterion |P|_min ≤ ΔP_req (:func:`~micro.rve_balance.p_min_and_banded`), and per fibre
+the x pressure drag D_p and skin-friction drag D_s of the melt (µN per µm). Every contact
+of every step is a row of :attr:`RVEPathResult.contacts`: (step row, i, j, λ), λ the contact force in µN per µm, j = −1 / −2 the South / North side.
 
 The record is indexed by rate as the sweeps' records are (:mod:`micro.rates`): its
 ``gamma_dot`` and ``provenance`` are those of :attr:`RVEPathResult.end`, and
@@ -47,7 +48,8 @@ __all__ = ["RVEPathResult", "STEP_ARRAYS"]
 STEP_ARRAYS = {"gamma": "1", "dt": "s", "tau_RVE": "Pa", "tau_fric": "Pa", "R_f": "1", "f_move": "1",
                "positions": "um", "spring_force": "uN/um", "min_gap": "um", "area_ratio": "1", "remeshed": "bool",
                "wall_s": "s", "factorise_s": "s", "balance": "1", "n_contacts": "1", "tau_contact": "Pa",
-               "pressure_stats": "1, log10(Pa), log10(Pa) per sign", "P_min": "Pa", "banded": "bool"}
+               "pressure_stats": "1, log10(Pa), log10(Pa) per sign", "P_min": "Pa", "banded": "bool",
+               "D_p": "uN/um", "D_s": "uN/um"}
 
 
 @dataclass
@@ -225,7 +227,7 @@ class RVEPathResult:
                 (n and (idx.min() < 0 or idx.max() >= nr)) or np.unique(idx).size != nr:
             return "rate_index must list every rate's steps in turn"
         shapes = {"positions": (n, nf, 2), "spring_force": (n, nf, 2), "area_ratio": (n, 2),
-                  "pressure_stats": (n, len(PRESSURE_STATS))}
+                  "pressure_stats": (n, len(PRESSURE_STATS)), "D_p": (n, nf), "D_s": (n, nf)}
         for k in STEP_ARRAYS:
             a = np.asarray(self.steps[k])
             if a.shape != shapes.get(k, (n,)):

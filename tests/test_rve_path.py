@@ -152,6 +152,9 @@ def test_clearance_and_force_balance_on_every_step(tmp_path):
     assert np.all(s["balance"] <= 1e-8), f"force balance {s['balance'].max():.3g} of the forces"
     assert np.all(np.abs(s["spring_force"]) <= st.F_s * (1 + 1e-9))
     assert np.all(np.diff(s["f_move"][res.rate_index == 0]) >= 0)  # f_move counts fibres that ever slid
+    last = [int(np.nonzero(res.rate_index == i)[0][-1]) for i in range(res.end.gamma_dot.size)]
+    np.testing.assert_array_equal(s["D_p"][last], res.end.D_p)  # the drags per fibre at every step, the last
+    np.testing.assert_array_equal(s["D_s"][last], res.end.D_s)  # step's those at 5 %
     # the record: saved, checked and read back; the end values make a table
     f = tmp_path / "path.h5"
     res.save(f)
@@ -241,3 +244,21 @@ def test_the_first_mesh_frees_its_solver_while_a_remeshed_one_works_and_solves_t
     assert b["remeshes"] == a["remeshes"]
     np.testing.assert_allclose(b["steps"]["tau_RVE"], a["steps"]["tau_RVE"], rtol=1e-10)
     np.testing.assert_allclose(b["state"]["X"], a["state"]["X"], rtol=0, atol=1e-12 * np.abs(a["state"]["X"]).max())
+
+
+def test_the_iterative_mesh_motion_gives_the_direct_path():
+    """mesh_motion='iterative' (CG + algebraic multigrid, for memory) moves the mesh as
+    the factorised extension does, to its tolerance: the same path."""
+    st = RVESetup(seed=0, strain=4e-3)
+    out = {}
+    for mm in ("direct", "iterative"):
+        m = RVEPath(st, law=NEWT, mesh="coarse", mesh_motion=mm, min_steps=3, max_steps=3, comm=COMM)
+        try:
+            out[mm] = m.path(1.0, show_progress=False)
+        finally:
+            m.close()
+    a, b = out["direct"], out["iterative"]
+    np.testing.assert_allclose(b["steps"]["tau_RVE"], a["steps"]["tau_RVE"], rtol=1e-9)
+    np.testing.assert_allclose(b["state"]["X"], a["state"]["X"], rtol=0, atol=1e-10)
+    with pytest.raises(InputError, match="mesh_motion must be"):
+        RVEPath(st, law=NEWT, mesh="coarse", mesh_motion="cg")
