@@ -499,7 +499,7 @@ def rve_path_ladder_section() -> list[str]:
          f"1/s, seed {lad['seed']}, {lad['law']}, {lad['springs']} springs, contact on, 0 → 5 %, 1 rank. Errors against "
          "the finest rung of each ladder: τ_RVE at 5 % (relative) and the fibre positions at 5 % (the largest distance "
          "over the fibres); the observed order p = log(e_k/e_(k+1)) / log(n_(k+1)/n_k) in the step counts n. The "
-         "first rung's time includes DOLFINx's form compilation; the machine was shared while it ran.", "",
+         "first rung's time includes DOLFINx's form compilation; nothing else ran on the machine.", "",
          "Step ladder (coarse mesh; the step halved at every rung: the gap fraction and t_end/min_steps both):", "",
          "| gap fraction | min_steps | steps | remeshes | τ_RVE (Pa) | τ error | order | position error (µm) | order "
          "| wall (s) |", "|---|---|---|---|---|---|---|---|---|---|"]
@@ -579,6 +579,21 @@ def rve_path_ingredients_section() -> list[str]:
               f"({sp['floor_fresh_assembly_lu_s']:.1f} s; median)"
               + (f". The five-arrangement table at this mesh and rank count: ≈ {e['table_s'] / 3600:.1f} h (the "
                  "coarse run's step and remesh counts with these costs; an estimate)." if e else ".")]
+    for mm in ("direct", "iterative"):
+        pt = load(f"rve_path_split_paper_np2_{mm}_parts")
+        if not pt:
+            continue
+        L += ["", f"Memory of one paper mesh's parts over {pt['ranks']} ranks, the mesh motion {mm} "
+              f"(`.venv/bin/mpiexec -n {pt['ranks']} .venv/bin/python bench/rve_path_split.py --parts --mesh-motion "
+              f"{mm}` → `bench/results/rve_path_split_paper_np{pt['ranks']}_{mm}_parts.json`): "
+              + "; ".join(f"{k} {v:.2f} GB" for k, v in pt["parts_gb"].items())
+              + f"; peak {pt['peak_sum_gb']:.1f} GB (each rank's own peak, summed)."]
+    si = load("rve_path_split_paper_np2_iterative")
+    if si:
+        L += ["", f"The same rate with the iterative mesh motion (`--mesh-motion iterative` → "
+              f"`bench/results/rve_path_split_paper_np2_iterative.json`): {si['steps']} steps and {si['remeshes']} "
+              f"remeshes in {si['wall_s']:.0f} s; τ_RVE {si['tau_RVE_Pa'] / 1e3:.4g} kPa, f_move {si['f_move']:.3f}; "
+              f"peak memory {si['peak_rss_mb_total'] / 1024:.1f} GB over the ranks."]
     L.append("")
     return L
 

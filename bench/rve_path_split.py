@@ -80,7 +80,7 @@ def memory_parts() -> dict:
     motion = RigidFibreMotion(cm, solver=args.mesh_motion)
     shift = np.zeros((len(setup.cell.fibres), 2))
     motion.displacement(shift)
-    took("mesh motion (its harmonic extension factorised)")
+    took(f"mesh motion ({args.mesh_motion} harmonic extension)")
     solver.linear_basis(cols)
     took("linear basis (Stokes factorisation, columns)")
     ints = solver._ksp.getPC().getFactorMatrix()
