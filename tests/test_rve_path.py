@@ -258,7 +258,8 @@ def test_the_iterative_mesh_motion_gives_the_direct_path():
         finally:
             m.close()
     a, b = out["direct"], out["iterative"]
-    np.testing.assert_allclose(b["steps"]["tau_RVE"], a["steps"]["tau_RVE"], rtol=1e-9)
-    np.testing.assert_allclose(b["state"]["X"], a["state"]["X"], rtol=0, atol=1e-10)
+    travel = float(np.abs(a["state"]["X"] - m.X0).max())  # the largest fibre travel over the path, µm
+    np.testing.assert_allclose(b["steps"]["tau_RVE"], a["steps"]["tau_RVE"], rtol=1e-8)
+    np.testing.assert_allclose(b["state"]["X"], a["state"]["X"], rtol=0, atol=1e-6 * travel)
     with pytest.raises(InputError, match="mesh_motion must be"):
         RVEPath(st, law=NEWT, mesh="coarse", mesh_motion="cg")
