@@ -21,6 +21,15 @@ def run_cmd(args, *, timeout=600, cwd=ROOT, env=None):
     return p
 
 
+def mpi_json(mpiexec: str, n: int, code: str, *args, timeout=300):
+    """Run the Python ``code`` (with ``args`` in sys.argv) on ``n`` MPI ranks; the JSON of
+    its last line of output."""
+    import json
+
+    p = run_cmd([mpiexec, "-n", str(n), sys.executable, "-c", code, *map(str, args)], cwd=ROOT, timeout=timeout)
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
 @pytest.fixture(scope="session")
 def mpiexec():
     exe = BIN / "mpiexec"

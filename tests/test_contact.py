@@ -4,8 +4,6 @@ inactive constraint changing nothing, infeasible and bad input refused, the path
 0.001 1/s (seed 0, coarse) to 5 % with every gap ≥ d_cl and the force balance including
 the contact forces, the same contact path on 1 and 2 ranks."""
 
-import json
-import sys
 
 import numpy as np
 import pytest
@@ -19,7 +17,7 @@ from micro.rve_contact import ContactStep, contact_forces, gaps, normals, tangen
 from micro.rve_path import RVEPath, RVEPathResult
 from micro.rve_setup import RVESetup, rve_cell
 
-from conftest import ROOT, run_cmd
+from conftest import mpi_json
 
 COMM = MPI.COMM_WORLD
 
@@ -315,10 +313,7 @@ if MPI.COMM_WORLD.rank == 0:
 def test_one_and_two_ranks_give_the_same_contact_path(mpiexec):
     if COMM.size > 1:
         pytest.skip("runs its own two ranks")
-    out = {}
-    for n in (1, 2):
-        p = run_cmd([mpiexec, "-n", str(n), sys.executable, "-c", _MPI_CODE], cwd=ROOT, timeout=300)
-        out[n] = json.loads(p.stdout.strip().splitlines()[-1])
+    out = {n: mpi_json(mpiexec, n, _MPI_CODE) for n in (1, 2)}
     assert len(out[1]["contacts"]) >= 3  # the tight pair touches at every step
     np.testing.assert_allclose(out[1]["X"], out[2]["X"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(out[1]["tau"], out[2]["tau"], rtol=1e-8)

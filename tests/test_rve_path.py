@@ -2,9 +2,7 @@
 order, the fixed-packing limits, the spring limits, clearance and force balance on every
 step, the same path on 1 and 2 ranks, the record, bad input. Coarse mesh, small strains."""
 
-import json
 import math
-import sys
 
 import numpy as np
 import pytest
@@ -18,7 +16,7 @@ from micro.rve_path import ClearanceError, RVEPath, RVEPathResult
 from micro.rve_setup import RVESetup, rve_cell
 from micro.table import RheologyTable
 
-from conftest import ROOT, run_cmd
+from conftest import mpi_json
 
 COMM = MPI.COMM_WORLD
 NEWT = Newtonian(421.0)
@@ -196,10 +194,7 @@ if MPI.COMM_WORLD.rank == 0:
 def test_one_and_two_ranks_give_the_same_path(mpiexec):
     if COMM.size > 1:
         pytest.skip("runs its own two ranks")
-    out = {}
-    for n in (1, 2):
-        p = run_cmd([mpiexec, "-n", str(n), sys.executable, "-c", _MPI_CODE], cwd=ROOT, timeout=300)
-        out[n] = json.loads(p.stdout.strip().splitlines()[-1])
+    out = {n: mpi_json(mpiexec, n, _MPI_CODE) for n in (1, 2)}
     np.testing.assert_allclose(out[1]["X"], out[2]["X"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(out[1]["tau"], out[2]["tau"], rtol=1e-8)
     assert out[1]["moved"] == out[2]["moved"]

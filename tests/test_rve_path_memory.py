@@ -3,8 +3,6 @@ fixed-packing transient on a tiny strain, the quasi-steady path when the modes r
 once, 1 and 2 ranks with a forced remesh and its measured transfer, bad input. Coarse
 mesh, seed 0, a few steps."""
 
-import json
-import sys
 
 import numpy as np
 import pytest
@@ -17,7 +15,7 @@ from micro.rve import RVEModel
 from micro.rve_path import RVEPath
 from micro.rve_setup import RVESetup
 
-from conftest import ROOT, run_cmd
+from conftest import mpi_json
 
 COMM = MPI.COMM_WORLD
 LAW = resolve_law("maxwell")
@@ -123,8 +121,7 @@ def test_one_and_two_ranks_agree(mpiexec, mem, mem_path):
     (gmsh), and the transfer's measures agree to their size."""
     if COMM.size > 1:
         pytest.skip("runs its own two ranks")
-    p = run_cmd([mpiexec, "-n", "2", sys.executable, "-c", _MPI_CODE], cwd=ROOT, timeout=300)
-    two = json.loads(p.stdout.strip().splitlines()[-1])
+    two = mpi_json(mpiexec, 2, _MPI_CODE)
     np.testing.assert_allclose(two["tau"], mem_path["steps"]["tau_RVE"], rtol=1e-8)
     one = _forced_remesh(mem)
     assert two["remeshed"] == one["steps"]["remeshed"].tolist()

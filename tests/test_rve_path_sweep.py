@@ -24,7 +24,7 @@ from micro.rve_result import RVEResult
 from micro.rve_setup import RVESetup
 from micro.table import RheologyTable
 
-from conftest import ROOT, run_cmd
+from conftest import ROOT, mpi_json, run_cmd
 
 COMM = MPI.COMM_WORLD
 RATES = [0.01, 10.0]
@@ -295,9 +295,7 @@ def test_one_and_two_ranks_in_groups_of_one_and_two_give_the_same_paths(small_ce
     res, _ = micro.rve.run_arrangements([0, 1], rates=RATES, analysis="path", path_controls=CTL,
                                         out_dir=tmp_path / "serial", show_progress=False)
     for g in (1, 2):
-        p = run_cmd([mpiexec, "-n", "2", sys.executable, "-c", _MPI, str(g), str(tmp_path / f"g{g}")], cwd=ROOT,
-                    timeout=300)
-        b = json.loads(p.stdout.strip().splitlines()[-1])
+        b = mpi_json(mpiexec, 2, _MPI, g, tmp_path / f"g{g}")
         assert b["groups"] == [3 - g] * 2
         for k, a in enumerate(res):
             touched = a.contacts.shape[0] > 0 and g == 2
