@@ -14,8 +14,16 @@ run: $(VENV)/.installed
 	$(PY) -m micro.melt_report --out $(OUT)
 	$(VENV)/bin/cfpeek run default --out $(OUT)
 
+# The tests that launch mpiexec (mark `mpi`, set in tests/conftest.py) run after the
+# others, alone: two ranks that share a core with a third process wait on each other.
+# The others run on TEST_WORKERS pytest-xdist workers, one BLAS thread each.
+TEST_WORKERS ?= auto
 test: $(VENV)/.installed
-	$(PY) -m pytest -q
+	@OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
+	  $(PY) -m pytest -q -n $(TEST_WORKERS) --dist worksteal -m "not mpi"; a=$$?; \
+	  $(PY) -m pytest -q -m mpi; b=$$?; \
+	  echo "make test: the serial-rank tests exited $$a, the mpiexec tests $$b"; \
+	  exit $$(( a != 0 ? a : b ))
 
 bench: $(VENV)/.installed
 	$(PY) bench/melt_single_element.py

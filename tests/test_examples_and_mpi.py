@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_cmd
+from conftest import ROOT, run_cmd, run_cmds
 
 
 def test_peek_melt_example(tmp_path):
@@ -58,8 +58,8 @@ def _flatten(d, prefix=""):
 @pytest.mark.mpi
 def test_melt_job_same_numbers_on_two_ranks(tmp_path, mpiexec):
     args = ["-m", "micro.melt_report", "--laws", "cross,maxwell", "--quiet"]
-    run_cmd([sys.executable, *args, "--out", str(tmp_path / "n1")])
-    run_cmd([mpiexec, "-n", "2", sys.executable, *args, "--out", str(tmp_path / "n2")])
+    run_cmds([sys.executable, *args, "--out", str(tmp_path / "n1")],
+             [mpiexec, "-n", "2", sys.executable, *args, "--out", str(tmp_path / "n2")])
     s1 = json.loads((tmp_path / "n1" / "melt_summary.json").read_text())
     s2 = json.loads((tmp_path / "n2" / "melt_summary.json").read_text())
     assert s2["provenance"]["mpi_ranks"] == 2
@@ -81,8 +81,8 @@ def _load_two_fibre(folder):
 @pytest.mark.mpi
 def test_two_fibre_example_same_numbers_on_two_ranks(tmp_path, mpiexec):
     ex = str(ROOT / "examples" / "two_fibre.py")
-    p = run_cmd([sys.executable, ex, "--quick", "--out", str(tmp_path / "n1")])
-    run_cmd([mpiexec, "-n", "2", sys.executable, ex, "--quick", "--out", str(tmp_path / "n2")])
+    p, _ = run_cmds([sys.executable, ex, "--quick", "--out", str(tmp_path / "n1")],
+                    [mpiexec, "-n", "2", sys.executable, ex, "--quick", "--out", str(tmp_path / "n2")])
     assert (tmp_path / "n1" / "two_fibre.png").stat().st_size > 20_000
     assert "Cross" in p.stdout
     r1, r2 = _load_two_fibre(tmp_path / "n1"), _load_two_fibre(tmp_path / "n2")
@@ -108,7 +108,9 @@ def test_constraint_machinery_on_two_ranks(mpiexec):
     ranks."""
     files = [str(ROOT / "tests" / f) for f in ("test_periodic_homogenisation.py", "test_fibre_flow.py", "test_packing.py", "test_rve.py",
                                                 "test_moving_path.py")]
-    p = run_cmd([mpiexec, "-n", "2", sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *files])
+    # (not the packing-limit test of test_rve.py: it checks that two packings solve, no balance)
+    p = run_cmd([mpiexec, "-n", "2", sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *files,
+                 "--deselect", "tests/test_rve.py::test_packings_from_dilute_to_the_generators_maximum"])
     assert p.stdout.count(" passed") == 2  # one summary line per rank
 
 
@@ -120,8 +122,8 @@ def test_rve_example_same_table_on_two_ranks(tmp_path, mpiexec):
     from micro.table import RheologyTable
 
     ex = str(ROOT / "examples" / "rve.py")
-    p = run_cmd([sys.executable, ex, "--quick", "--out", str(tmp_path / "n1")])
-    run_cmd([mpiexec, "-n", "2", sys.executable, ex, "--quick", "--out", str(tmp_path / "n2")])
+    p, _ = run_cmds([sys.executable, ex, "--quick", "--out", str(tmp_path / "n1")],
+                    [mpiexec, "-n", "2", sys.executable, ex, "--quick", "--out", str(tmp_path / "n2")])
     assert "tau_y,max" in p.stdout
     for png in ("rve.png", "rve_deformed.png"):
         assert (tmp_path / "n1" / png).stat().st_size > 20_000
@@ -154,8 +156,8 @@ def test_arrangements_split_over_rank_groups_give_the_serial_table(tmp_path, mpi
             "from micro.fe import MPI; MPI.COMM_WORLD.rank == 0 and t.save(sys.argv[2]); "
             "MPI.COMM_WORLD.rank == 0 and print(sorted(info['computed']), "
             "[r.provenance['group']['meshed_ahead_by_group'] for r in res])")
-    serial = run_cmd([sys.executable, "-c", code, "1", str(tmp_path / "t1.h5")])
-    split = run_cmd([mpiexec, "-n", "2", sys.executable, "-c", code, "1", str(tmp_path / "t2.h5")])
+    serial, split = run_cmds([sys.executable, "-c", code, "1", str(tmp_path / "t1.h5")],
+                             [mpiexec, "-n", "2", sys.executable, "-c", code, "1", str(tmp_path / "t2.h5")])
     assert "[0, 1, 2] [None, None, None]" in serial.stdout, serial.stdout
     assert "[0, 1, 2] [None, None, 1]" in split.stdout, split.stdout
     from micro.table import RheologyTable

@@ -16,7 +16,7 @@ from micro.rve_path import ClearanceError, RVEPath, RVEPathResult
 from micro.rve_setup import RVESetup, rve_cell
 from micro.table import RheologyTable
 
-from conftest import mpi_json
+from conftest import mpi_jsons
 
 COMM = MPI.COMM_WORLD
 NEWT = Newtonian(421.0)
@@ -194,7 +194,7 @@ if MPI.COMM_WORLD.rank == 0:
 def test_one_and_two_ranks_give_the_same_path(mpiexec):
     if COMM.size > 1:
         pytest.skip("runs its own two ranks")
-    out = {n: mpi_json(mpiexec, n, _MPI_CODE) for n in (1, 2)}
+    out = mpi_jsons(mpiexec, _MPI_CODE)
     np.testing.assert_allclose(out[1]["X"], out[2]["X"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(out[1]["tau"], out[2]["tau"], rtol=1e-8)
     assert out[1]["moved"] == out[2]["moved"]

@@ -15,7 +15,7 @@ from micro.rve import RVEModel
 from micro.rve_path import RVEPath
 from micro.rve_setup import RVESetup
 
-from conftest import mpi_json
+from conftest import mpi_job
 
 COMM = MPI.COMM_WORLD
 LAW = resolve_law("maxwell")
@@ -121,9 +121,10 @@ def test_one_and_two_ranks_agree(mpiexec, mem, mem_path):
     (gmsh), and the transfer's measures agree to their size."""
     if COMM.size > 1:
         pytest.skip("runs its own two ranks")
-    two = mpi_json(mpiexec, 2, _MPI_CODE)
-    np.testing.assert_allclose(two["tau"], mem_path["steps"]["tau_RVE"], rtol=1e-8)
+    job = mpi_job(mpiexec, 2, _MPI_CODE)  # runs while this process remeshes
     one = _forced_remesh(mem)
+    two = job.json()
+    np.testing.assert_allclose(two["tau"], mem_path["steps"]["tau_RVE"], rtol=1e-8)
     assert two["remeshed"] == one["steps"]["remeshed"].tolist()
     np.testing.assert_allclose(two["tau_r"], one["steps"]["tau_RVE"], rtol=1e-4)
     for key in ("integral_change", "round_trip_L2"):

@@ -24,7 +24,7 @@ from micro.rve import RVEModel  # noqa: E402
 from micro.rve_path import ClearanceError, RVEPath  # noqa: E402
 from micro.rve_setup import RVESetup  # noqa: E402
 
-from conftest import mpi_json  # noqa: E402
+from conftest import mpi_jsons  # noqa: E402
 
 LAW = Newtonian(421.0)
 SPEC = MeshSpec(h_max=0.4, h_min=0.05, gap_elements=1.0)
@@ -229,7 +229,7 @@ if MPI.COMM_WORLD.rank == 0:
 
 
 def test_one_and_two_ranks_give_the_same_periodic_path(mpiexec):
-    one, two = (mpi_json(mpiexec, n, _MPI_CODE) for n in (1, 2))
+    one, two = mpi_jsons(mpiexec, _MPI_CODE).values()
     assert one["remeshes"] == two["remeshes"]
     np.testing.assert_allclose(two["tau"], one["tau"], rtol=1e-6)
     np.testing.assert_allclose(two["X"], one["X"], rtol=0, atol=1e-9 * 12.0)

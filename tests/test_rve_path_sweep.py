@@ -24,7 +24,7 @@ from micro.rve_result import RVEResult
 from micro.rve_setup import RVESetup
 from micro.table import RheologyTable
 
-from conftest import ROOT, mpi_json, run_cmd
+from conftest import ROOT, mpi_job, run_cmd
 
 COMM = MPI.COMM_WORLD
 RATES = [0.01, 10.0]
@@ -293,10 +293,13 @@ def test_one_and_two_ranks_in_groups_of_one_and_two_give_the_same_paths(small_ce
     packing slightly differently (≈ 1e-7 µm), so there the tolerances are 1e-5."""
     if COMM.size > 1:
         pytest.skip("runs its own ranks")
+    job = mpi_job(mpiexec, 2, _MPI, 1, tmp_path / "g1")  # runs while this process computes the serial paths
     res, _ = micro.rve.run_arrangements([0, 1], rates=RATES, analysis="path", path_controls=CTL,
                                         out_dir=tmp_path / "serial", show_progress=False)
     for g in (1, 2):
-        b = mpi_json(mpiexec, 2, _MPI, g, tmp_path / f"g{g}")
+        b = job.json()
+        if g == 1:
+            job = mpi_job(mpiexec, 2, _MPI, 2, tmp_path / "g2")
         assert b["groups"] == [3 - g] * 2
         for k, a in enumerate(res):
             touched = a.contacts.shape[0] > 0 and g == 2

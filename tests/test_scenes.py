@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_cmd
+from conftest import ROOT, run_cmd, run_cmds
 from macro.scene import SceneError, builtin_scenes, load_scene, override, parse_scene
 
 CFPEEK = [sys.executable, "-m", "macro.cli"]
@@ -226,7 +226,7 @@ def test_rates_already_computed_are_not_computed_again(tmp_path):
 def test_paper_scene_runs_at_coarse_size(tmp_path):
     out = tmp_path / "paper"
     p = _run(["run", "paper", "--out", str(out), "--cache", str(tmp_path / "cache"), "--no-progress", "--quiet",
-              "--set", "rve.mesh=coarse", "--set", "rve.seeds=[0]", "--set", "rve.rates=[0.01, 4.0, 100.0]",
+              "--set", "rve.mesh=coarse", "--set", "rve.seeds=[0]", "--set", "rve.rates=[1.0, 10.0, 100.0]",
               "--set", "two_fibre.mesh=coarse", "--set", "two_fibre.rates=[0.01, 100.0]",
               "--set", "process.speeds={from = 0.01, to = 1.0, n = 3}",
               "--set", "process.pressures={from = 1e5, to = 1e6, n = 3}"])
@@ -242,10 +242,10 @@ def test_paper_scene_runs_at_coarse_size(tmp_path):
 def test_mpi_run_splits_the_sweep_and_writes_the_serial_table(tmp_path, mpiexec):
     scene = tmp_path / "s.toml"
     scene.write_text(SMALL_RVE)
-    run_cmd(CFPEEK + ["--quiet", "run", str(scene), "--out", str(tmp_path / "serial"), "--cache",
-                      str(tmp_path / "c1"), "--no-progress"])
-    run_cmd([mpiexec, "-n", "2"] + CFPEEK + ["--quiet", "run", str(scene), "--out", str(tmp_path / "mpi"), "--cache",
-                                             str(tmp_path / "c2"), "--no-progress"])
+    run_cmds(CFPEEK + ["--quiet", "run", str(scene), "--out", str(tmp_path / "serial"), "--cache",
+                       str(tmp_path / "c1"), "--no-progress"],
+             [mpiexec, "-n", "2"] + CFPEEK + ["--quiet", "run", str(scene), "--out", str(tmp_path / "mpi"), "--cache",
+                                              str(tmp_path / "c2"), "--no-progress"])
     from micro.table import RheologyTable
 
     a, b = RheologyTable.load(tmp_path / "serial" / "table.h5"), RheologyTable.load(tmp_path / "mpi" / "table.h5")
@@ -308,9 +308,9 @@ def test_macro_only_scene_under_mpiexec_runs_once_on_rank0(tmp_path, mpiexec):
     the serial one."""
     import h5py
 
-    base = CFPEEK + ["--quiet", "run", "macro-only", "--no-progress", "--cache", str(tmp_path / "c")]
-    run_cmd(base + ["--out", str(tmp_path / "serial")])
-    run_cmd([mpiexec, "-n", "2"] + base + ["--out", str(tmp_path / "mpi")])
+    base = CFPEEK + ["--quiet", "run", "macro-only", "--no-progress"]
+    run_cmds(base + ["--out", str(tmp_path / "serial"), "--cache", str(tmp_path / "c1")],
+             [mpiexec, "-n", "2"] + base + ["--out", str(tmp_path / "mpi"), "--cache", str(tmp_path / "c2")])
     assert "MPI ranks: 2" in (tmp_path / "mpi" / "report.md").read_text()
     assert sorted(p.name for p in (tmp_path / "mpi").iterdir()) == sorted(p.name for p in (tmp_path / "serial").iterdir())
     with h5py.File(tmp_path / "serial" / "window_table.h5") as a, h5py.File(tmp_path / "mpi" / "window_table.h5") as b:

@@ -248,13 +248,14 @@ if MPI.COMM_WORLD.rank == 0:  # one line of JSON, not one per rank
 
 
 def test_one_and_two_ranks_give_the_same_shift(mpiexec, models):
-    from conftest import mpi_json
+    from conftest import mpi_job
 
     if COMM.size > 1:
         pytest.skip("runs its own two ranks")
+    job = mpi_job(mpiexec, 2, _MPI_CODE)  # runs while this process computes the serial answer
     a, ref, hot = models
     h = hot.run(RATES, F_s=0.01, analysis="quasi-steady", show_progress=False)
-    two = mpi_json(mpiexec, 2, _MPI_CODE)
+    two = job.json()
     _same(two["hot"], h.tau_RVE, h.tau_RVE)
     _same(two["table"], h.tau_RVE, h.tau_RVE)
     assert two["f_move"] == h.f_move.tolist()

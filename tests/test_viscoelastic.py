@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import mpi_json
+from conftest import mpi_jsons
 
 from micro.errors import InputError
 from micro.nonlinear import ConvergenceError
@@ -280,8 +280,7 @@ if MPI.COMM_WORLD.rank == 0:
 
 @pytest.mark.mpi
 def test_one_and_two_ranks_same_drag(mpiexec):
-    one = mpi_json(mpiexec, 1, _MPI_CODE)
-    two = mpi_json(mpiexec, 2, _MPI_CODE)
+    one, two = mpi_jsons(mpiexec, _MPI_CODE).values()
     assert two["ranks"] == 2
     assert two["K"] == pytest.approx(one["K"], rel=1e-9)
 
