@@ -42,7 +42,8 @@ class Raw(TwoFibreModel):
 
 def case(law, path, rate, n, mesh, method):
     t0 = time.perf_counter()
-    m = Raw(TwoFibreSetup(), law=law, mesh=mesh, analysis="transient", path=path, n_steps=n, comm=MPI.COMM_SELF)
+    m = Raw(TwoFibreSetup(), law=law, mesh=mesh, analysis="transient", path=path, n_steps=n, follow_lift_off=False,
+            comm=MPI.COMM_SELF)
     m.objective_method = method
     try:
         m.run([rate], show_progress=False)

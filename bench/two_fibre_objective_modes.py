@@ -151,7 +151,7 @@ class RawLinear(Raw, TwoFibreModel):
 def run(cls, rate, offset, n_steps):
     t0 = time.perf_counter()
     m = cls(TwoFibreSetup(start_offset=offset), law="maxwell", analysis="transient", path="moving", n_steps=n_steps,
-            comm=MPI.COMM_SELF)
+            follow_lift_off=False, comm=MPI.COMM_SELF)
     try:
         r = m.run([rate], show_progress=False)
         raw = m.raw  # the melt on fibre 2 held in contact, before any lift-off

@@ -17,8 +17,15 @@ the contact carries the difference.
 
     g^{n+1} = g^n + Δt (u^n + u^{n+1})/2,   F_FM(g^{n+1}, u^{n+1}) = F_N,
 
-(the step that leaves the contact backward Euler, g^{n+1} = Δt u^{n+1}: the speed at its
-start is the lift's, not the contact's zero),
+The step that leaves the contact starts where the lift crossed F_N. If the last step
+ended in contact with the lift F⁰_n ≤ F_N and this one's, with the contact held, is
+F⁰_{n+1} > F_N, the lift crossed F_N at t* = t_{n+1} − φΔt, φ = (F⁰_{n+1} − F_N)/(F⁰_{n+1} − F⁰_n)
+(linear interpolation), where the balancing speed is 0: g^{n+1} = φΔt u^{n+1}/2, the
+trapezoidal rule over [t*, t_{n+1}]. Without a step in contact before (the first step,
+or a lift that jumps above F_N at once) the speed at the step's start is not known: that
+step takes backward Euler, g^{n+1} = Δt u^{n+1}, which costs O(Δt²) once. Leaving at the
+next step's end instead (the lift-off time to within a step) would cost O(Δt) in the
+opening.
 
 the new speed found by a secant iteration on u^{n+1} (the melt's force is affine in u at
 a fixed configuration for a linear or linearised melt, and changes only slowly with the
@@ -89,6 +96,7 @@ class LiftOff:
         self.max_iter = int(max_iter)
         self.state = LiftOffState()
         self._slope = None  # dF/du of the last secant (µN s/µm²), the next step's first guess
+        self._lift_in_contact = None  # the lift at the end of the last step if it ended in contact (µN/µm)
 
     def step(self, dt: float, balance, case: str = "lift-off") -> LiftOffState:
         """Advance over ``dt`` (s): ``balance(g, u)`` is the melt's normal force on
@@ -102,27 +110,33 @@ class LiftOff:
         dt = positive("dt", dt, "s")
         old = self.state
         n_eval = 0
+        w_new, w_old = 0.5, 0.5  # the trapezoidal rule
         if old.in_contact:
             F0 = float(balance(0.0, 0.0))
             n_eval += 1
+            before, self._lift_in_contact = self._lift_in_contact, F0
             if F0 <= self.F_N:
                 return self._keep(LiftOffState(0.0, 0.0, True, self.F_N - F0, F0, n_eval))
+            # leaving: from where the lift crossed F_N (speed 0 there), or backward Euler
+            # over the whole step when that is not known (module docstring)
+            w_old = 0.0
+            w_new = 0.5 * (F0 - self.F_N) / (F0 - before) if before is not None and before <= self.F_N else 1.0
+        self._lift_in_contact = None
         g0, u0 = old.gap, old.speed
-        # the step that leaves the contact takes backward Euler: the speed at its start is not
-        # the contact's 0 but the one that balances the lift there, which is not known; one
-        # such step costs O(Δt²) in all, so the scheme stays second order
-        w_new = 1.0 if old.in_contact else 0.5
 
         def residual(u):
-            g = g0 + dt * (w_new * u + (1.0 - w_new) * u0)
+            g = g0 + dt * (w_new * u + w_old * u0)
             if g < 0.0:  # closed within the step: the contact's side of the balance
                 return None, g
             return float(balance(g, u)) - self.F_N, g
 
         scale = max(self.F_N, 1e-300)
         a = u0
-        ra, ga = residual(a)
-        n_eval += ra is not None
+        if old.in_contact:  # u = 0 on leaving is the contact's own trial, already solved
+            ra, ga = F0 - self.F_N, 0.0
+        else:
+            ra, ga = residual(a)
+            n_eval += ra is not None
         if ra is None:  # the old speed already closes the gap: touch again
             return self._contact_again(balance, n_eval)
         slope = self._slope
@@ -155,6 +169,7 @@ class LiftOff:
         """The gap closes within the step: the fibres touch again at its end."""
         F0 = float(balance(0.0, 0.0))
         N = max(self.F_N - F0, 0.0)
+        self._lift_in_contact = F0
         return self._keep(LiftOffState(0.0, 0.0, True, N, F0, n_eval + 1))
 
     def _keep(self, st: LiftOffState) -> LiftOffState:

@@ -63,6 +63,7 @@ import numpy as np
 from .errors import InputError
 from .fe import MPI, PETSc, direct_solver
 from .nonlinear import ConvergenceError
+from .two_fibre_path import PathStep, moving_path_forces
 
 import basix  # noqa: E402  (after the guarded dolfinx import of micro.fe)
 import basix.ufl  # noqa: E402
@@ -70,7 +71,7 @@ import ufl  # noqa: E402
 from dolfinx import fem  # noqa: E402
 from dolfinx.fem import petsc as fem_petsc  # noqa: E402
 
-__all__ = ["ObjectiveModes", "objective_transient_forces", "objective_moving_forces"]
+__all__ = ["ObjectiveModes", "ObjectivePathStep", "objective_transient_forces", "objective_moving_forces"]
 
 log = logging.getLogger(__name__)
 
@@ -437,54 +438,37 @@ def objective_transient_forces(model, solver, rate: float, v: float):
     return out
 
 
+class ObjectivePathStep(PathStep):
+    """The objective modes' part of a moving-path step (:mod:`micro.two_fibre_path`): what
+    is carried is s_i^n and L^n (through their DG P1 copies, put back into the SPD cone
+    after), and the step is :meth:`ObjectiveModes.step`, which commits the state itself."""
+
+    def __init__(self, om: ObjectiveModes, dt: float):
+        self.om, self.dt = om, dt
+
+    def reset(self) -> None:
+        self.om.reset()
+
+    def carried(self) -> list:
+        return self.om.to_dg()
+
+    def after_advection(self) -> int:
+        self.om.from_dg()
+        return self.om.clip_to_spd()
+
+    def solve(self, U, j: int, case: str) -> None:
+        self.om.step(U, self.dt, first=j == 0, case=case)
+
+    def _state_fields(self) -> list:
+        return self.om.carried
+
+
 def objective_moving_forces(model, solver, rate: float, v: float):
-    """The moving path (:meth:`micro.two_fibre.TwoFibreModel._moving_path_forces`) with
-    objective modes: the mesh motion, the relative velocity (the velocity extrapolated to
-    the half step, 1.5 u^n − 0.5 u^{n−1}) and the advection on the half-way mesh as
-    there; what is carried is s_i^n and L^n, and the step is :meth:`ObjectiveModes.step`."""
+    """The moving path (:func:`micro.two_fibre_path.moving_path_forces`, lift-off
+    followed) with objective modes (:class:`ObjectivePathStep`)."""
     t0 = time.perf_counter()
-    st = model.setup
-    motion, adv = model._path_tools()
     om = _modes(model, solver)
-    h_f = motion.R
-    n = model.n_steps
-    dt = st.start_offset / v / n
-    om.reset()
-
-    def theta(k):  # contact angle at t_k (alignment exactly at the end)
-        return math.asin((-st.start_offset + v * k * dt) / h_f) if k < n else 0.0
-
-    w_of_v = model._w_of_v
-    u_old = u_now = None
-    lo, hi, nsub, clipped = 1.0, 1.0, 0, 0
-    try:
-        motion.move_to(theta(0))
-        lo, hi = motion.area_ratio
-        for j in model._steps(rate):
-            th = theta(j + 1)
-            if j == 0:
-                motion.move_to(th)
-            else:
-                D_old = motion.D.copy()
-                D_new = motion.displacement(th)
-                motion.move_to(math.asin(0.5 * (math.sin(theta(j)) + math.sin(th))))
-                lo, hi = min(lo, motion.area_ratio[0]), max(hi, motion.area_ratio[1])
-                u_mid = u_now if u_old is None else 1.5 * u_now - 0.5 * u_old
-                model._beta.x.array[:] = (u_mid - (D_new - D_old) / dt).ravel()
-                nsub += adv.advect(om.to_dg(), dt)
-                om.from_dg()
-                clipped += om.clip_to_spd()
-                motion.move_to(th, D=D_new)
-            lo, hi = min(lo, motion.area_ratio[0]), max(hi, motion.area_ratio[1])
-            solver.geometry_changed()
-            U = np.array([[0.0, 0.0], [v, -v * math.tan(th)]])
-            om.step(U, dt, first=j == 0, case=f"two-fibre moving path (objective) at {rate:g} 1/s, step {j + 1}/{n}")
-            with solver.x.localForm() as lf:
-                u_old, u_now = (u_now if j > 0 else None), np.asarray(lf.array)[w_of_v].copy()
-        out = model._final_forces(solver, U)
-    finally:
-        motion.restore()
-        solver.geometry_changed()
-    model.path_info[rate] = {"area_ratio": [lo, hi], "advection_substeps": nsub, "spd_clipped_nodes": clipped}
+    dt = model.setup.start_offset / v / model.n_steps
+    out = moving_path_forces(model, solver, rate, v, ObjectivePathStep(om, dt), label=" (objective)")
     _record(model, rate, om, t0)
     return out

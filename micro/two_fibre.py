@@ -107,11 +107,13 @@ def _mesh_spec(mesh) -> MeshSpec:
     raise TypeError(f"mesh must be a preset name {sorted(MESH_PRESETS)} or a MeshSpec, got {mesh!r}")
 
 
-def _contact_and_friction(setup: TwoFibreSetup, Fy_FM: float):
-    """Normal contact force and x-resistance from fibre 1 for a melt lift Fy_FM."""
+def _contact_and_friction(setup: TwoFibreSetup, Fy_FM: float, apart: bool = False):
+    """Normal contact force and x-resistance from fibre 1 for a melt lift Fy_FM;
+    ``apart``: fibre 2 has left the contact (its separation balances F_N: the melt
+    carries the load, up to the balance's tolerance)."""
     N = setup.F_N - Fy_FM
-    in_contact = N >= 0.0
-    N = max(N, 0.0)
+    in_contact = N >= 0.0 and not apart
+    N = max(N, 0.0) if in_contact else 0.0
     if setup.friction == "coulomb":
         Fx_FF = Coulomb(setup.mu_f).sliding_force(N)
     else:  # the spring is on fibre 2 itself: it resists whether or not the fibres touch
@@ -146,13 +148,19 @@ class TwoFibreModel:
             the memory of the path then gives a lift, which the aligned path cannot).
             Needs a curved mesh (order 2).
         cfl: the Courant number of the advection's sub-steps (moving path only).
+        follow_lift_off: on the moving path, follow fibre 2 off the contact in time when
+            the melt's lift exceeds F_N (default; :mod:`micro.two_fibre_path`); False
+            holds it on the contact circle along the whole path and takes at alignment
+            the separation rate of the last step's linear response, as the aligned
+            analyses do (what the moving path did before lift-off was followed: it
+            keeps the lift the melt gives with the contact held).
         comm: MPI communicator (default COMM_WORLD; unused without polymer).
         solver_options: keyword arguments for :class:`~micro.fibre_flow.FibreFlowSolver`.
     """
 
     def __init__(self, setup: TwoFibreSetup = TwoFibreSetup(), *, law="maxwell", mesh=None,
                  analysis: str = "quasi-steady", n_steps: int = 5, path: str = "aligned", cfl: float = 0.2,
-                 comm=None, solver_options=None):
+                 follow_lift_off: bool = True, comm=None, solver_options=None):
         if analysis not in ("quasi-steady", "transient"):
             raise ValueError(f"analysis must be 'quasi-steady' or 'transient', got {analysis!r}")
         if path not in ("aligned", "moving"):
@@ -168,6 +176,7 @@ class TwoFibreModel:
             raise ValueError(f"path='moving' needs n_steps ≥ 2 (one step would not leave the aligned "
                              f"configuration), got {n_steps!r}")
         self.path = path
+        self.follow_lift_off = bool(follow_lift_off)
         self.n_steps = n_steps
         self.setup = setup
         self.analysis = analysis
@@ -308,71 +317,13 @@ class TwoFibreModel:
         return self._motion, self._advection
 
     def _moving_path_forces(self, solver, rate, v):
-        """Step 2 in time on the moving path: fibre 2 slides along its contact circle
-        from ``start_offset`` left of alignment to alignment at v in x, in ``n_steps``
-        steps on an ALE mesh (:mod:`micro.ale`). Melt forces at alignment, where the mesh
-        is the reference (aligned) one again.
+        """Step 2 in time on the moving path with the linear modes, lift-off followed
+        (:mod:`micro.two_fibre_path`). Melt forces at alignment and fibre 2's
+        separation rate there."""
+        from .two_fibre_path import LinearModesStep, moving_path_forces
 
-        Each mode is integrated along the melt's paths, second order in the step:
-        τ^{n+1} = h^n(departure point) + b1 · 2η D^{n+1}, with the history
-        h^n = a τ^n + b0 · 2η D^n (the exact update for a rate linear over the step,
-        :meth:`~micro.melt.MultiModeMaxwell.step_coefficients_linear`; the first step,
-        from rest to the impulsive start, takes the constant-rate one). h^n is carried to
-        the departure points by the velocity relative to the mesh (:mod:`micro.advection`)
-        on the mesh half-way through the step, with the velocity extrapolated there
-        (1.5 u^n − 0.5 u^{n−1}, nodal values, which is what an ALE node carries)."""
-        st = self.setup
-        motion, adv = self._path_tools()
-        fm = solver.forms
-        law = self.law
-        h_f = motion.R
-        t_s = st.start_offset / v
-        n = self.n_steps
-        dt = t_s / n
-        a, b = law.step_coefficients(dt)
-        _, b1, b0 = law.step_coefficients_linear(dt)
-        ones = np.ones_like(a)
-        solver.reset()
-
-        def theta(k):  # contact angle at t_k (alignment exactly at the end)
-            return math.asin((-st.start_offset + v * k * dt) / h_f) if k < n else 0.0
-
-        w_of_v = self._w_of_v
-        u_old = u_now = None
-        lo, hi, nsub = 1.0, 1.0, 0
-        carried = self._carried(fm)
-        try:
-            motion.move_to(theta(0))  # the start, checked for crushed cells like every later configuration
-            lo, hi = motion.area_ratio
-            for j in self._steps(rate):  # the solve at t_{j+1}
-                th = theta(j + 1)
-                if j == 0:
-                    motion.move_to(th)
-                    fm.set_step(a, b)
-                else:
-                    D_old = motion.D.copy()
-                    D_new = motion.displacement(th)
-                    motion.move_to(math.asin(0.5 * (math.sin(theta(j)) + math.sin(th))))
-                    lo, hi = min(lo, motion.area_ratio[0]), max(hi, motion.area_ratio[1])
-                    u_mid = u_now if u_old is None else 1.5 * u_now - 0.5 * u_old
-                    self._beta.x.array[:] = (u_mid - (D_new - D_old) / dt).ravel()
-                    nsub += adv.advect(carried, dt)
-                    motion.move_to(th, D=D_new)
-                    fm.set_step(ones, b1)
-                lo, hi = min(lo, motion.area_ratio[0]), max(hi, motion.area_ratio[1])
-                solver.geometry_changed()
-                U = np.array([[0.0, 0.0], [v, -v * math.tan(th)]])
-                solver.solve(U, case=f"two-fibre moving path at {rate:g} 1/s, step {j + 1}/{n}")
-                with solver.x.localForm() as lf:
-                    u_old, u_now = (u_now if j > 0 else None), np.asarray(lf.array)[w_of_v].copy()
-                if j < n - 1:
-                    self._mode_history(fm, a, b0, b0 + b1)
-            out = self._final_forces(solver, U)
-        finally:
-            motion.restore()
-            solver.geometry_changed()
-        self.path_info[rate] = {"area_ratio": [lo, hi], "advection_substeps": nsub}
-        return out
+        return moving_path_forces(self, solver, rate, v, LinearModesStep(self, solver, self.setup.start_offset / v /
+                                                                         self.n_steps))
 
     def _carried(self, fm) -> list:
         """The DG fields the moving path carries along the melt's paths: the modes'
@@ -406,9 +357,12 @@ class TwoFibreModel:
             for i, g in enumerate(progress(rates, desc="two-fibre rates", comm=self.comm, enable=show_progress)):
                 M[i], sep[i] = self.melt_forces(float(g))
         F_x_FM, F_y_FM = -M[:, 1, 0], M[:, 1, 1]
+        # the opening at alignment: followed on the moving path (:mod:`micro.two_fibre_path`), else 0
+        gap = np.array([self.path_info[float(g)]["lift_off"]["opening_at_alignment_um"]
+                        if self._memory and self.path == "moving" else 0.0 for g in rates]) if st.polymer else np.zeros(n)
         F_y_FF, F_x_FF, contact = np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool)
         for i in range(n):
-            F_y_FF[i], F_x_FF[i], contact[i] = _contact_and_friction(st, F_y_FM[i])
+            F_y_FF[i], F_x_FF[i], contact[i] = _contact_and_friction(st, F_y_FM[i], apart=sep[i] > 0 or gap[i] > 0)
         # from fibre 1's side: its support S1 = C − M1, C the contact force on fibre 2
         # (−F_x_FF, +F_y_FF for Coulomb; a spring acts on fibre 2 from the frame)
         coulomb = st.friction == "coulomb"
@@ -420,7 +374,7 @@ class TwoFibreModel:
         res = TwoFibreResult(
             setup=st, law=self.law.parameters() if self.law else None, analysis=self.analysis, gamma_dot=rates,
             v_s=rates * st.h_f, F_x=F_x, F_x_FM=F_x_FM, F_x_FF=F_x_FF, F_y_FM=F_y_FM, F_y_FF=F_y_FF, F_N_check=S1_y,
-            d=np.full(n, st.d_cl), separation_rate=sep, in_contact=contact, eta=eta, mesh=self.mesh_info,
+            d=st.d_cl + gap, separation_rate=sep, in_contact=contact, eta=eta, mesh=self.mesh_info,
             wall_s=wall,
         )
         res.provenance = provenance(self.comm, wall_s=wall, setup_wall_s=self.setup_wall_s,

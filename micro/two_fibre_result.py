@@ -110,8 +110,9 @@ class TwoFibreResult:
     def problem(self) -> str | None:
         """What makes this result implausible (None if nothing): arrays of the wrong
         shape or type, non-finite values, rates not positive or repeated, and what a
-        sweep satisfies by construction: v_s = γ̇ h_f, η = (F_x/A)/γ̇, d = d_cl,
-        F_y,FF ≥ 0 with ``in_contact`` = (F_y,FM ≤ F_N), a separation rate ≥ 0, and the
+        sweep satisfies by construction: v_s = γ̇ h_f, η = (F_x/A)/γ̇, d ≥ d_cl and
+        d = d_cl in contact, F_y,FF ≥ 0 (0 apart), F_y,FM ≤ F_N in contact and = F_N
+        apart (the separation balances the load), a separation rate ≥ 0 at d_cl, and the
         friction F_x,FF = μ_f F_y,FF (Coulomb; relative 1e-9)."""
         if self.analysis not in ("quasi-steady", "transient"):
             return f"analysis is {self.analysis!r}, not 'quasi-steady' or 'transient'"
@@ -140,15 +141,23 @@ class TwoFibreResult:
             a, b = np.asarray(a, dtype=float), np.broadcast_to(np.asarray(b, dtype=float), np.shape(a))
             return np.abs(a - b) > _RTOL * np.maximum(np.abs(a), np.abs(b))
 
+        contact, F_y = np.asarray(self.in_contact), np.asarray(self.F_y_FM)
+        d = np.asarray(self.d)
+        at_d_cl = ~off(d, st.d_cl)
         checks = (("v_s", off(self.v_s, g * st.h_f), "is not gamma_dot h_f"),
                   ("eta", off(self.eta * g, self.F_x / st.area * 1e6), "is not (F_x / A) / gamma_dot"),
-                  ("d", off(self.d, st.d_cl), "is not the clearance d_cl"),
+                  ("d", (d < st.d_cl) & ~at_d_cl, "is below the clearance d_cl"),
+                  ("d", contact & ~at_d_cl, "is not the clearance d_cl in contact"),
                   ("F_y_FF", np.asarray(self.F_y_FF) < 0, "is negative (a contact force pushes)"),
-                  ("in_contact", np.asarray(self.in_contact) != (np.asarray(self.F_y_FM) <= st.F_N),
-                   "is not F_y_FM <= F_N"),
-                  # (a secant or linear solve's answer: negative beyond round-off of v_s)
-                  ("separation_rate", np.asarray(self.separation_rate) < -1e-9 * np.abs(np.asarray(self.v_s)),
-                   "is negative (fibre 2 leaves fibre 1)"))
+                  ("F_y_FF", ~contact & (np.asarray(self.F_y_FF) != 0), "is not 0 with the fibres apart"),
+                  ("in_contact", contact & (F_y > st.F_N * (1 + _RTOL)), "is true with F_y_FM > F_N"),
+                  # apart, the melt carries the load: the separation's balance, to its tolerance
+                  ("in_contact", ~contact & (F_y < st.F_N - _BALANCE * np.maximum(st.F_N, np.abs(self.F_x_FM))),
+                   "is false with F_y_FM < F_N"),
+                  # (a secant or linear solve's answer: negative beyond round-off of v_s); the
+                  # followed lift-off of the moving path can close again, d > d_cl
+                  ("separation_rate", at_d_cl & (np.asarray(self.separation_rate) < -1e-9 * np.abs(np.asarray(self.v_s))),
+                   "is negative at the clearance (fibre 2 leaves fibre 1)"))
         if st.friction == "coulomb":
             checks += (("F_x_FF", off(self.F_x_FF, st.mu_f * np.asarray(self.F_y_FF)), "is not mu_f F_y_FF"),)
         for k, bad, what in checks:
@@ -160,6 +169,10 @@ class TwoFibreResult:
 #: Relative slack of the identities a two-fibre result is checked against (each is one
 #: or two floating-point operations when the result is made).
 _RTOL = 1e-9
+#: Relative slack of F_y,FM = F_N with the fibres apart, relative to the larger of F_N
+#: and the drag (the lift-off balances converge to 1e-10 of the larger of F_N and the
+#: lift; with F_N = 0 that is the round-off of the lift, a small fraction of the drag).
+_BALANCE = 1e-8
 
 
 def _where(a, bad, g) -> str:

@@ -84,3 +84,27 @@ def test_a_step_that_opens_the_gap_too_far_and_a_balance_that_fails_are_refused(
         LiftOff(F_N, d_cl=D, max_iter=1)
     with pytest.raises(InputError):
         LiftOff(-1.0, d_cl=D)
+
+
+def test_a_lift_that_crosses_the_load_within_a_step_leaves_from_the_crossing_at_second_order():
+    """F_L(t) = F_N + a (t − t*): in contact until t* (not a step's end on any rung), then
+    dg/dt = a τ (d + g)^{3/2}/C, τ = t − t*, so g = 1/(1/√d − a τ²/(4C))² − d. The
+    leaving step starts at the interpolated crossing with speed 0: order 2.00 (measured
+    2.00-2.00 on 10…160 steps; leaving by backward Euler over the whole step gave 1.4-2.9,
+    errors 3.6-6 × larger)."""
+    a, t_star, T = 42.2, 0.0037, 0.0137
+    tau = T - t_star
+    g_T = 1.0 / (1.0 / math.sqrt(D) - a * tau ** 2 / (4 * C)) ** 2 - D
+    errs = []
+    for n in (10, 20, 40, 80):
+        lo, dt = LiftOff(F_N, d_cl=D), T / n
+        for k in range(n):
+            t1 = (k + 1) * dt
+            st = lo.step(dt, lambda g, u, t1=t1: F_N + a * (t1 - t_star) - C * u / (D + g) ** 1.5)
+            if t1 < t_star:
+                assert st.in_contact and st.N == pytest.approx(a * (t_star - t1))
+        assert not st.in_contact
+        errs.append(abs(st.gap - g_T))
+    orders = [math.log2(x / y) for x, y in zip(errs, errs[1:])]
+    assert min(orders) > 1.9, (errs, orders)
+    assert errs[-1] < 1e-4 * g_T

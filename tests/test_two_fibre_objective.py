@@ -5,7 +5,7 @@ modes, the order of the aligned transient, 1 vs 2 ranks, and the errors. Coarse 
 import numpy as np
 import pytest
 
-from conftest import mpi_json
+from conftest import mpi_jsons
 from micro.fe import MPI
 from micro.geometry import PeriodicCell
 from micro.melt import MultiModeMaxwell
@@ -19,7 +19,8 @@ SETUP = TwoFibreSetup(start_offset=0.1)
 
 
 class Raw(TwoFibreModel):
-    """The melt force at alignment before the lift-off balance."""
+    """The melt force at alignment before the lift-off balance (the moving path with its
+    contact held: ``follow_lift_off=False``)."""
 
     def _final_forces(self, solver, U):
         self.raw = solver.forces()["total"].copy()
@@ -27,7 +28,7 @@ class Raw(TwoFibreModel):
 
 
 def _raw(law, rate, n, path, setup=SETUP, **kw):
-    m = Raw(setup, law=law, mesh="coarse", analysis="transient", path=path, n_steps=n, **kw)
+    m = Raw(setup, law=law, mesh="coarse", analysis="transient", path=path, n_steps=n, follow_lift_off=False, **kw)
     try:
         m.run([rate], show_progress=False)
         return m.raw[1, :2].copy(), m
@@ -103,21 +104,62 @@ import numpy as np
 from micro.fe import MPI
 from micro.objective_melt import peek_380C_objective
 from micro.two_fibre import TwoFibreModel, TwoFibreSetup
-m = TwoFibreModel(TwoFibreSetup(start_offset=0.1), law=peek_380C_objective(), mesh="coarse", analysis="transient",
-                  path="moving", n_steps=3, comm=MPI.COMM_WORLD)
-r = m.run([10.0], show_progress=False)
+m = TwoFibreModel(TwoFibreSetup(start_offset=0.1, F_N=0.0), law=peek_380C_objective(), mesh="coarse",
+                  analysis="transient", path="moving", n_steps=4, comm=MPI.COMM_WORLD)
+q = m.run([10.0], show_progress=False)
 m.close()
 if MPI.COMM_WORLD.rank == 0:
-    print(json.dumps({"F_x_FM": float(r.F_x_FM[0]), "F_y_FM": float(r.F_y_FM[0])}))
+    print(json.dumps({"F_x_FM": float(q.F_x_FM[0]), "opening": float(q.d[0] - q.setup.d_cl),
+                      "separation_rate": float(q.separation_rate[0])}))
 """
 
 
-def test_one_and_two_ranks_give_the_same_lift(mpiexec):
+def test_one_and_two_ranks_give_the_same_lift_and_lift_off(mpiexec):
+    """F_N = 0: the drag, and the opening that the followed lift-off reaches at alignment
+    and its speed (both made by the lift along the whole path), on 1 and 2 ranks."""
     if COMM.size > 1:
         pytest.skip("runs its own two ranks")
-    out = {n: mpi_json(mpiexec, n, _MPI_CODE) for n in (1, 2)}
+    out = mpi_jsons(mpiexec, _MPI_CODE)
     assert out[1]["F_x_FM"] == pytest.approx(out[2]["F_x_FM"], rel=1e-8)
-    assert out[1]["F_y_FM"] == pytest.approx(out[2]["F_y_FM"], rel=1e-8)
+    assert out[1]["opening"] > 0
+    for k in ("opening", "separation_rate"):  # the secant's answer, converged to 1e-10 of the force
+        assert out[1][k] == pytest.approx(out[2][k], rel=1e-6), k
+
+
+def test_the_lift_off_is_followed_on_the_moving_path():
+    """F_N = 0 at 10 1/s: the objective lift passes F_N in the last step, fibre 2 leaves
+    the contact from where it crossed, and at alignment the melt carries the load
+    (F_y,FM = F_N), F_y,FF = 0 and d = d_cl + the opening. The opening does not scale with
+    the step (measured 5.60e-7 / 5.72e-7 / 5.88e-7 µm on 4 / 8 / 16 steps; leaving a step
+    late, by backward Euler over the whole step, gave 2.8e-6 / 1.5e-6 / 7.9e-7). Held on
+    the contact circle (``follow_lift_off=False``) the path is the same up to the last
+    step: the same drag to the opening's effect (6e-5 of the gap), the separation rate of
+    the last step's linear response. (One model, its step count changed between runs:
+    the mesh and forms are a run's cost here.)"""
+    m = TwoFibreModel(TwoFibreSetup(start_offset=0.1, F_N=0.0), law=peek_380C_objective(), mesh="coarse",
+                      analysis="transient", path="moving", n_steps=4)
+    try:
+        out = {}
+        for n, follow in ((4, True), (8, True), (4, False)):
+            m.n_steps, m.follow_lift_off = n, follow
+            m._melt.clear()
+            out[n, follow] = (m.run([10.0], show_progress=False), m.path_info[10.0]["lift_off"])
+    finally:
+        m.close()
+    for key in ((4, True), (8, True)):
+        r, lo = out[key]
+        assert r.problem() is None
+        assert not r.in_contact[0] and r.F_y_FF[0] == 0.0 and abs(r.F_y_FM[0]) < 1e-8 * r.F_x_FM[0]
+        g = r.d[0] - r.setup.d_cl
+        assert g > 0 and g == pytest.approx(lo["opening_at_alignment_um"], rel=1e-9) and lo["steps_apart"] >= 1
+        assert lo["trials"] <= key[0] + 8  # one a step in contact, the secant's on leaving
+        assert r.separation_rate[0] > 0
+    g4, g8 = (out[n, True][0].d[0] - SETUP.d_cl for n in (4, 8))
+    assert abs(g8 / g4 - 1.0) < 0.05, (g4, g8)
+    held, lo = out[4, False]
+    assert lo["trials"] == 4 and lo["steps_apart"] == 0 and held.d[0] == held.setup.d_cl
+    assert not held.in_contact[0] and held.separation_rate[0] > 0
+    assert held.F_x_FM[0] == pytest.approx(out[4, True][0].F_x_FM[0], rel=1e-3)
 
 
 def test_a_non_converging_step_names_the_rate_and_the_step():
