@@ -13,7 +13,8 @@ the aligned configuration, viscous (a Maxwell law in its relaxed, steady limit �
 generalized Newtonian law as it is). The contact then holds fibre 2 at d_cl, so its
 velocity is (v_s, 0); the normal contact force is F_y,FF = F_N − F_y,FM and, if the melt
 lifts fibre 2 (F_y,FM > F_N), fibre 2 leaves the contact with the separation rate that
-balances F_N (``separation_rate``). Friction: Coulomb, F_x,FF = μ_f F_y,FF; or the
+balances F_N (``separation_rate``; on the moving path the separation is followed in
+time and ``d`` is d_cl + the opening at alignment, :mod:`micro.two_fibre_path`). Friction: Coulomb, F_x,FF = μ_f F_y,FF; or the
 paper's threshold spring on fibre 2 with friction off, whose force has reached its
 plateau F_s = μ_f F_N by alignment when fibre 2 started at least one spring travel away
 (``start_offset``). For a linear law the melt force is R·U from one factorisation and
