@@ -250,6 +250,7 @@ def test_a_constraint_row_is_the_linearised_gap_after_the_step():
         np.testing.assert_allclose(T @ U + slip, rate, rtol=0, atol=1e-13)
 
 
+@pytest.mark.long
 def test_the_path_at_the_slowest_rate_reaches_5_percent_in_contact(tmp_path):
     """Seed 0, coarse, 0.001 1/s: without contact fibres 11 and 17 would close below d_cl
     before 5 %; with it the path reaches 5 % with every gap ≥ d_cl, the pair in contact

@@ -102,6 +102,7 @@ def test_two_fibre_example_same_numbers_on_two_ranks(tmp_path, mpiexec):
 
 
 @pytest.mark.mpi
+@pytest.mark.long
 def test_constraint_machinery_on_two_ranks(mpiexec):
     """The homogenisation, force-driven-fibre, packing, RVE and moving-path tests, whose assertions are
     tight closed-form or balance checks, pass unchanged with the mesh split over two

@@ -178,6 +178,7 @@ def test_the_periodic_path_refuses_memory():
         RVEPath(st, law="maxwell", memory=True)
 
 
+@pytest.mark.long
 def test_contact_on_the_lattice_holds_the_pairs_and_tau_does_not_depend_on_the_cut():
     """A 40 µm periodic packing at 0.01 1/s, where without contact a pair closes below d_cl
     (test below): with contact it reaches 5 %, every gap ≥ d_cl. The same packing cut

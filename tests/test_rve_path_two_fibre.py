@@ -69,6 +69,7 @@ def ladder():
     return {n: _both(1000.0, n, law, remesh_area_ratio=0.5, remesh_quality=0.5) for n in (20, 40)}
 
 
+@pytest.mark.long
 def test_the_path_machinery_gives_the_two_fibre_drag_and_converges_to_its_lift(ladder):
     """At 1000 1/s (the strongest memory), remeshing also on the cells' shape quality
     (``remesh_quality=0.5``): the drag on fibre 2 at alignment within 0.5 % of the

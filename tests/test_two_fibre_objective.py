@@ -89,6 +89,7 @@ def test_at_a_low_rate_the_drag_is_the_linear_modes_to_order_wi():
     assert m.objective_info[0.01]["iterations_max"] <= 6
 
 
+@pytest.mark.long
 def test_the_aligned_transient_is_second_order_in_the_step():
     """The lift (the objective modes' normal stresses: the aligned configuration is
     mirror-symmetric, so the linear modes give none) on a step ladder at 10 1/s."""
