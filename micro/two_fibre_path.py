@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import logging
 import math
+from abc import ABC, abstractmethod
 
 import numpy as np
 
@@ -40,7 +41,7 @@ __all__ = ["PathStep", "LinearModesStep", "moving_path_forces"]
 log = logging.getLogger(__name__)
 
 
-class PathStep:
+class PathStep(ABC):
     """A melt law's part of one moving-path step. ``carried()``: the DG fields the step
     carries along the melt's paths (advected in place); ``after_advection()``: what the
     law does to them after (returns the points it changed); ``solve(U, j, case)``: the
@@ -49,17 +50,20 @@ class PathStep:
     at the step's start, and putting it back (for another trial of the same step);
     ``reset()``: the melt at rest."""
 
+    @abstractmethod
     def reset(self) -> None:
-        raise NotImplementedError
+        """(See the class.)"""
 
+    @abstractmethod
     def carried(self) -> list:
-        raise NotImplementedError
+        """(See the class.)"""
 
     def after_advection(self) -> int:
         return 0
 
+    @abstractmethod
     def solve(self, U, j: int, case: str) -> None:
-        raise NotImplementedError
+        """(See the class.)"""
 
     def commit(self, j: int) -> None:
         pass
@@ -71,8 +75,9 @@ class PathStep:
         for f, a in zip(self._state_fields(), saved):
             f.x.array[:] = a
 
+    @abstractmethod
     def _state_fields(self) -> list:
-        raise NotImplementedError
+        """(See the class.)"""
 
 
 class LinearModesStep(PathStep):
