@@ -177,6 +177,8 @@ class TwoFibreModel:
             raise ValueError(f"path='moving' needs n_steps ≥ 2 (one step would not leave the aligned "
                              f"configuration), got {n_steps!r}")
         self.path = path
+        if not isinstance(follow_lift_off, (bool, np.bool_)):
+            raise ValueError(f"follow_lift_off must be True or False, got {follow_lift_off!r}")
         self.follow_lift_off = bool(follow_lift_off)
         self.n_steps = n_steps
         self.setup = setup

@@ -343,3 +343,5 @@ def test_moving_path_bad_input():
         TwoFibreModel(path="moving", analysis="transient", n_steps=1)
     with pytest.raises(ValueError, match="order 2"):
         TwoFibreModel(path="moving", analysis="transient", mesh=MeshSpec(0.2, 0.02, 0.5, order=1))
+    with pytest.raises(ValueError, match="follow_lift_off must be True or False, got 'no'"):
+        TwoFibreModel(path="moving", analysis="transient", follow_lift_off="no")
